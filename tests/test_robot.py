@@ -142,3 +142,60 @@ def test_geometry_loads_for_the_shipped_leg(leg):
     assert len(names) >= 6  # pelvis, hip bracket, thigh (2), shank (2), foot
     reduced = load_robot(leg.urdf_path, joints=["hip_flexion", "knee_flexion"], geometry=True)
     assert reduced.visual_model.ngeoms == robot.visual_model.ngeoms
+
+
+def test_a_floating_base_model_without_joints_is_refused_with_an_example():
+    with pytest.raises(RobotError) as info:
+        load_robot("human")
+    message = str(info.value)
+    assert "root_joint (FreeFlyer)" in message and "choose the joints to actuate" in message
+    assert 'robot = { urdf = "human", joints = ["left_hip_Z", "left_knee_Z"] }' in message
+    assert "left_ankle_Z" in message  # the revolute joints are listed
+    assert "\n" not in message
+
+
+def test_sdf_model_is_refused_when_pinocchio_cannot_read_sdf():
+    if hasattr(pin, "buildModelFromSdf"):
+        pytest.skip("this Pinocchio reads SDF")
+    with pytest.raises(RobotError, match=r"'cassie' is described in SDF .* give a URDF"):
+        load_robot("cassie", joints=["hip_flexion_left"])
+
+
+def test_links_named_like_their_joints_are_renamed_for_the_reduction():
+    """anymal_c names links like joints; Pinocchio's reduction refused the shared frame names."""
+    robot = load_robot("anymal_c", joints=["LF_HFE", "LF_KFE"])
+    assert robot.joint_names == ("LF_HFE", "LF_KFE")
+    names = [f.name for f in robot.model.frames]
+    assert len(names) == len(set(names)) and "LF_KFE_link" in names
+
+
+def test_point_mass_bodies_may_be_locked_but_not_actuated():
+    """icub gives some bodies no rotational inertia: fine locked, not as an active body alone."""
+    from exopin.robot import _check_inertias
+
+    robot = load_robot("icub", joints=["l_hip_pitch", "l_knee"])
+    assert robot.n == 2
+    model = pin.Model(robot.model)
+    inertia = model.inertias[1]
+    model.inertias[1] = pin.Inertia(inertia.mass, inertia.lever, np.zeros((3, 3)))
+    _check_inertias(model, "test", strict=False)  # a point mass is fine in the full model
+    with pytest.raises(RobotError, match="non-physical inertia"):
+        _check_inertias(model, "test")  # but not as the body of an active joint
+
+
+def test_inverted_position_limits_are_refused(tmp_path):
+    body = _two_links().replace('lower="-1" upper="1"', 'lower="1" upper="-1"')
+    with pytest.raises(RobotError, match="lower position limit above the upper one"):
+        load_robot(write_urdf(tmp_path / "limits.urdf", body))
+
+
+def test_joint_names_keep_the_listed_order_and_pickle(leg):
+    import pickle
+
+    robot = load_robot(leg.urdf_path, joints=["knee_flexion", "hip_flexion"])
+    assert robot.joint_names == ("hip_flexion", "knee_flexion")
+    assert robot.joint_names.listed == ("knee_flexion", "hip_flexion")
+    again = pickle.loads(pickle.dumps(robot.joint_names))
+    assert again.listed == robot.joint_names.listed and again == robot.joint_names
+    assert "follow the order of [robot] joints: knee_flexion, hip_flexion" in robot.summary()
+    assert "in model order" in leg.summary() and "per-joint lists" not in leg.summary()

@@ -8,7 +8,9 @@ so that a malformed file or a non-physical link gets exopin's own error instead 
 
 from __future__ import annotations
 
+import functools
 import hashlib
+import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -35,6 +37,39 @@ def urdf_dir() -> Path:
 def default_urdf() -> Path:
     """The shipped 3-DOF exoskeleton leg (paper Table 1)."""
     return urdf_dir() / "exo_leg_3dof.urdf"
+
+
+class JointNames(tuple):
+    """The active joint names in model (configuration-vector) order, and the order they were listed.
+
+    A tuple of the names in model order (it compares equal to a plain tuple), which also remembers
+    :attr:`listed`: the order in which the user named the joints (``[robot] joints``). Pinocchio
+    orders joints depth-first along the kinematic tree, whatever order they were listed in; the
+    per-joint *lists* of a configuration follow the listed order, and
+    :func:`exopin.config.per_joint` permutes them into model order.
+
+    Attributes:
+        listed: the same names in the order the user gave them (model order if none was given).
+    """
+
+    listed: tuple[str, ...]
+
+    def __new__(cls, names: Sequence[str], listed: Sequence[str] | None = None) -> JointNames:
+        """The names in model order; ``listed``: the same names in the user's order."""
+        self = super().__new__(cls, tuple(names))
+        listed = tuple(self) if listed is None else tuple(listed)
+        if sorted(listed) != sorted(self):
+            raise RobotError(f"listed joints {list(listed)} are not the joints {list(self)}")
+        self.listed = listed
+        return self
+
+    def __reduce__(self):  # picklable, so that it crosses to a worker process with its order
+        return type(self), (tuple(self), self.listed)
+
+    @property
+    def reordered(self) -> bool:
+        """Whether the listed order differs from the model order."""
+        return self.listed != tuple(self)
 
 
 @dataclass(frozen=True)
@@ -68,7 +103,8 @@ class Robot:
         model: the Pinocchio model; every joint of it is an active, 1-DOF revolute joint.
         source: where it came from (a URDF path or ``example-robot-data:<name>``).
         urdf_path: the URDF file read.
-        joint_names: the active joint names, in model (and configuration-vector) order.
+        joint_names: the active joint names, in model (and configuration-vector) order; a
+            :class:`JointNames`, whose ``listed`` is the order the user named them in.
         locked: the joints removed by reduction and the angle [rad] they are locked at.
         visual_model: Pinocchio geometry for drawing (None if not loaded).
         collision_model: Pinocchio collision geometry (None if not loaded).
@@ -82,7 +118,7 @@ class Robot:
     model: pin.Model
     source: str
     urdf_path: Path
-    joint_names: tuple[str, ...]
+    joint_names: JointNames
     locked: Mapping[str, float] = field(default_factory=dict)
     visual_model: pin.GeometryModel | None = None
     collision_model: pin.GeometryModel | None = None
@@ -150,7 +186,17 @@ class Robot:
 
     def summary(self) -> str:
         """A one-screen description: source, joints, limits and masses."""
-        lines = [f"robot {self.model.name!r} from {self.source}", f"  {self.n} active joints:"]
+        listed = getattr(self.joint_names, "listed", tuple(self.joint_names))
+        order = "in model order"
+        if listed != tuple(self.joint_names):
+            order += (
+                "; per-joint lists in a configuration follow the order of [robot] joints: "
+                + ", ".join(listed)
+            )
+        lines = [
+            f"robot {self.model.name!r} from {self.source}",
+            f"  {self.n} active joints ({order}):",
+        ]
         masses = self.link_masses()
         for i, name in enumerate(self.joint_names):
             lines.append(
@@ -211,7 +257,8 @@ def load_robot(
             str(source), geometry
         )
         label = f"example-robot-data:{source}"
-    _check_inertias(model, label)
+    _check_inertias(model, label, strict=False)  # the active bodies are checked strictly below
+    model = _unique_frame_names(_checked_limits(model, label))
 
     names = [model.names[i] for i in range(1, model.njoints)]
     lock_at = dict(lock_at or {})
@@ -221,6 +268,7 @@ def load_robot(
             raise JointNotFound(name, names)
     if joints is None:
         joints = [nm for nm in names if nm not in passive]
+        _refuse_whole_body(model, label, source, [*passive, *lock_at])
     joints = list(joints)
     for name in joints:
         if name not in names:
@@ -252,8 +300,11 @@ def load_robot(
         for name, limit in (effort_limits or {}).items():
             if target.existJointName(name):
                 target.effortLimit[target.joints[target.getJointId(name)].idx_v] = float(limit)
+    for target in (model, plant_model):
+        if target is not None:
+            _check_inertias(target, label)
     _check_active_joints(model, label)
-    joint_names = tuple(model.names[i] for i in range(1, model.njoints))
+    joint_names = JointNames((model.names[i] for i in range(1, model.njoints)), joints)
     bad = [j for j, e in zip(joint_names, model.effortLimit, strict=True) if not e > 0.0]
     if bad:
         raise RobotError(
@@ -274,17 +325,251 @@ def load_robot(
     )
 
 
+#: Words that mark a joint of a leg in the names of example-robot-data's models (``left_hip_Z``,
+#: ``leg_left_3_joint``, ``LF_HFE``, ``FL_calf_joint``...).
+_LEG_WORDS = re.compile(r"hip|knee|leg|thigh|calf|shank|haa|hfe|kfe", re.IGNORECASE)
+_KNEE_WORDS = re.compile(r"knee|kfe|calf", re.IGNORECASE)
+
+
+@dataclass(frozen=True)
+class LegGuess:
+    """One leg's hip-flexion and knee joints of a model, as :func:`suggest_leg` guesses them.
+
+    Attributes:
+        hip: the hip joint that flexes in the same plane as the knee.
+        knee: the knee joint.
+        hip_sign: +1 if a positive hip angle moves the foot forward (+x), else −1: the sign that
+            maps a clinical hip flexion onto the joint.
+        knee_sign: +1 if a positive knee angle moves the foot backward (−x), else −1.
+    """
+
+    hip: str
+    knee: str
+    hip_sign: int
+    knee_sign: int
+
+    def toml(self, source: str) -> list[str]:
+        """A configuration that actuates this leg and maps the gait table's columns onto it.
+
+        Args:
+            source: the ``[robot] urdf`` value (a model name or a URDF path).
+
+        Returns:
+            Two lines of TOML (inline tables: each line stands on its own), ``robot = {...}``
+            and ``trajectory = {...}``.
+        """
+        hip = f'{self.hip} = {{ column = "hip_flexion", sign = {self.hip_sign} }}'
+        knee = f'{self.knee} = {{ column = "knee_flexion", sign = {self.knee_sign} }}'
+        return [
+            f'robot = {{ urdf = "{source}", joints = ["{self.hip}", "{self.knee}"] }}',
+            f"trajectory = {{ mapping = {{ {hip}, {knee} }} }}",
+        ]
+
+
+def suggest_leg(model: pin.Model) -> LegGuess | None:
+    """Guess one leg's hip-flexion and knee joints of a legged model (an example to offer).
+
+    The leg is the subtree of the first revolute joint whose name has a leg word (hip, knee, leg,
+    thigh, calf, HFE...); its knee is the first joint named like one (knee, KFE, calf), else the
+    first that sits more than 10 cm from its parent joint; its hip is the nearest ancestor of the
+    knee whose axis is parallel to the knee's at the neutral pose (the sagittal pair). The signs
+    come from moving each joint by 0.2 rad and looking where the leg's farthest frame goes.
+
+    Args:
+        model: a Pinocchio model (a floating base is allowed; it stays at the neutral pose).
+
+    Returns:
+        The guess, or None if the model has no joint named like a leg's.
+    """
+    revolute = [i for i in range(1, model.njoints) if model.joints[i].shortname() in _REVOLUTE]
+    legs = [i for i in revolute if _LEG_WORDS.search(model.names[i])]
+    if not legs:
+        return None
+    leg = set(model.subtrees[legs[0]]) & set(revolute)
+    chain = [i for i in revolute if i in leg]
+    data = model.createData()
+    q0 = pin.neutral(model)
+    jacobian = pin.computeJointJacobians(model, data, q0)
+    pin.framesForwardKinematics(model, data, q0)
+
+    def hop(i: int) -> float:
+        return float(
+            np.linalg.norm(data.oMi[i].translation - data.oMi[model.parents[i]].translation)
+        )
+
+    knee = next((i for i in chain if _KNEE_WORDS.search(model.names[i])), None)
+    if knee is None:
+        knee = next((i for i in chain[1:] if hop(i) > 0.1), None)
+    ancestors, j = [], model.parents[knee] if knee is not None else 0
+    while j in leg:
+        ancestors.append(j)
+        j = model.parents[j]
+    if not ancestors:
+        return None
+
+    def axis(i: int) -> np.ndarray:
+        return jacobian[3:, model.joints[i].idx_v]
+
+    parallel = [i for i in ancestors if abs(float(axis(i) @ axis(knee))) > 0.99]
+    hip = parallel[0] if parallel else ancestors[0]
+    below = set(model.subtrees[knee])
+    frames = [f for f in range(model.nframes) if model.frames[f].parentJoint in below]
+    knee_at = data.oMi[knee].translation.copy()
+    # the foot: the frame below the knee farthest from it at the neutral pose
+    far = max(frames, key=lambda f: np.linalg.norm(data.oMf[f].translation - knee_at), default=None)
+
+    def tip(q: np.ndarray) -> float:
+        pin.framesForwardKinematics(model, data, q)
+        where = data.oMi[max(below)] if far is None else data.oMf[far]
+        return float(where.translation[0])
+
+    rest = tip(q0)
+
+    def moved(i: int) -> float:
+        q = q0.copy()
+        q[model.joints[i].idx_q] += 0.2
+        return tip(q) - rest
+
+    return LegGuess(
+        hip=model.names[hip],
+        knee=model.names[knee],
+        hip_sign=1 if moved(hip) >= 0.0 else -1,
+        knee_sign=1 if moved(knee) <= 0.0 else -1,
+    )
+
+
+def _refuse_whole_body(model: pin.Model, label: str, source: object, exempt: Sequence[str]) -> None:
+    """Refuse a model with joints exopin cannot actuate when no joint selection was given."""
+    bad = [
+        f"{model.names[i]} ({model.joints[i].shortname().removeprefix('JointModel')})"
+        for i in range(1, model.njoints)
+        if model.joints[i].shortname() not in _REVOLUTE and model.names[i] not in exempt
+    ]
+    if not bad:
+        return
+    revolute = [
+        model.names[i] for i in range(1, model.njoints) if model.joints[i].shortname() in _REVOLUTE
+    ]
+    if not revolute:
+        return  # _check_active_joints says there is nothing to actuate
+    name = str(source).removeprefix("example-robot-data:")
+    guess = suggest_leg(model)
+    if guess is not None:
+        robot_line, mapping_line = guess.toml(name)
+        example = f"for one leg, e.g. the two lines {robot_line} and {mapping_line}"
+    else:
+        example = (
+            f'e.g. robot = {{ urdf = "{name}", joints = ["{revolute[0]}"] }} and a '
+            "[trajectory.mapping] entry for each joint naming its column of the gait table"
+        )
+    raise RobotError(
+        f"{label} has {', '.join(bad)} and {len(revolute)} revolute joints; choose the joints to "
+        "actuate (every other joint, a floating base included, is locked at the neutral pose) "
+        f"with [robot] joints in a TOML file given with --config, {example}; revolute joints: "
+        + ", ".join(revolute)
+    )
+
+
+#: The (lower, upper) limit vectors Pinocchio checks when it reduces a model, and how a lower
+#: bound left above the upper one is repaired: "magnitude" (Pinocchio's URDF parser writes the
+#: URDF's velocity into both bounds), "mirror" (lower = −upper).
+_LIMIT_PAIRS = (
+    ("lowerVelocityLimit", "upperVelocityLimit", "velocity", "magnitude"),
+    ("lowerEffortLimit", "upperEffortLimit", "effort", "mirror"),
+    ("lowerDryFrictionLimit", "upperDryFrictionLimit", "dry friction", "mirror"),
+)
+
+
+def _checked_limits(model: pin.Model, label: str) -> pin.Model:
+    """Check the joint limits of a loaded model, repairing the bounds a loader left unset.
+
+    A position range with its lower bound above its upper one is an error of the model. A velocity,
+    effort or dry-friction lower bound above its upper one is what a loader that sets only
+    ``velocityLimit``/``effortLimit`` leaves behind (example-robot-data's ``talos_legs`` builds its
+    model joint by joint): the lower bound is still Pinocchio's default, and
+    ``pinocchio.buildReducedModel`` refuses it. Those bounds are set from the upper ones, as
+    Pinocchio's URDF parser sets them.
+
+    Returns:
+        ``model`` itself when nothing needs repair, else a repaired copy.
+
+    Raises:
+        RobotError: a joint whose position lower limit is above its upper limit.
+    """
+    lower, upper = np.asarray(model.lowerPositionLimit), np.asarray(model.upperPositionLimit)
+    bad = [
+        model.names[i]
+        for i in range(1, model.njoints)
+        if np.any(lower[model.idx_qs[i] : model.idx_qs[i] + model.nqs[i]]
+                  > upper[model.idx_qs[i] : model.idx_qs[i] + model.nqs[i]])
+    ]  # fmt: skip
+    if bad:
+        raise RobotError(
+            f"{label}: joint(s) {', '.join(bad)} have a lower position limit above the upper one; "
+            "fix their <limit lower=... upper=...> in the URDF"
+        )
+    repaired = model
+    for low_name, up_name, _, rule in _LIMIT_PAIRS:
+        if not hasattr(model, low_name):  # Pinocchio < 4 keeps a single symmetric bound
+            continue
+        low, up = np.array(getattr(repaired, low_name)), np.array(getattr(repaired, up_name))
+        wrong = low > up
+        if not np.any(wrong):
+            continue
+        if repaired is model:
+            repaired = pin.Model(model)
+        low[wrong] = up[wrong] if rule == "magnitude" else -up[wrong]
+        setattr(repaired, low_name, low)
+    return repaired
+
+
+def _unique_frame_names(model: pin.Model) -> pin.Model:
+    """Rename the body frames whose name is also another frame's (a link named like its joint).
+
+    ``pinocchio.buildReducedModel`` looks frames up by name and refuses a name that several frames
+    share (example-robot-data's ``anymal_c`` names its links like their joints). Such a body frame
+    gets the suffix ``_link``; the joint frames, and every frame whose name is unique, keep theirs.
+
+    Returns:
+        ``model`` itself when every frame name is unique, else a renamed copy.
+    """
+    names = [f.name for f in model.frames]
+    taken = set(names)
+    clash = [
+        i
+        for i, f in enumerate(model.frames)
+        if f.type == pin.FrameType.BODY and names.count(f.name) > 1
+    ]
+    if not clash:
+        return model
+    model = pin.Model(model)
+    for i in clash:
+        new = f"{names[i]}_link"
+        while new in taken:
+            new += "_"
+        taken.add(new)
+        model.frames[i].name = new
+    return model
+
+
 def _reduce(model, visual, collision, keep, q_lock):
     """Lock every joint of ``model`` not in ``keep`` at ``q_lock`` (geometry too, if given)."""
     to_lock = [model.getJointId(nm) for nm in model.names[1:] if nm not in keep]
     if not to_lock:
         return model, visual, collision
-    if visual is not None:
-        reduced, (visual, collision) = pin.buildReducedModel(
-            model, [visual, collision], to_lock, q_lock
-        )
-        return reduced, visual, collision
-    return pin.buildReducedModel(model, to_lock, q_lock), None, None
+    try:
+        if visual is not None:
+            reduced, (visual, collision) = pin.buildReducedModel(
+                model, [visual, collision], to_lock, q_lock
+            )
+            return reduced, visual, collision
+        return pin.buildReducedModel(model, to_lock, q_lock), None, None
+    except (RuntimeError, ValueError) as exc:
+        raise RobotError(
+            f"Pinocchio cannot lock the joints left out of {sorted(keep)} in model "
+            f"{model.name!r} ({' '.join(str(exc).split())}); check the model's joint limits and "
+            "frame names, or give a URDF without the fault"
+        ) from exc
 
 
 def _from_urdf(path: Path, geometry: bool):
@@ -309,6 +594,7 @@ def _from_urdf(path: Path, geometry: bool):
 
 
 def _from_example_robot_data(name: str, geometry: bool):
+    """Load a model of example-robot-data by name (without geometry: the kinematics only, fast)."""
     try:
         import example_robot_data as erd
     except ImportError as exc:  # pragma: no cover - it is a declared dependency
@@ -321,13 +607,86 @@ def _from_example_robot_data(name: str, geometry: bool):
             f"{name!r} is neither a URDF file nor a model of example-robot-data; "
             f"models available: {', '.join(sorted(erd.ROBOTS))}"
         )
-    loader = erd.ROBOTS[name]()
-    wrapper = erd.load(name)
-    urdf_path = Path(loader.df_path).resolve()
-    package_dirs = (str(Path(loader.model_path).resolve()),)
-    visual = wrapper.visual_model if geometry else None
-    collision = wrapper.collision_model if geometry else None
-    return wrapper.model, visual, collision, urdf_path, package_dirs
+    cls = erd.ROBOTS[name]
+    if getattr(cls, "sdf_filename", "") and not getattr(cls, "urdf_filename", ""):
+        if not hasattr(pin, "buildModelFromSdf"):
+            raise RobotError(
+                f"example-robot-data model {name!r} is described in SDF ({cls.sdf_filename}), and "
+                f"this Pinocchio ({pin.__version__}) was built without SDF support; give a URDF "
+                "of the robot instead (--urdf FILE.urdf), or install a Pinocchio built with "
+                "sdformat"
+            )
+    if geometry:
+        loader = _run_loader(name, cls)
+        model, visual, collision = (
+            loader.robot.model,
+            loader.robot.visual_model,
+            loader.robot.collision_model,
+        )
+        df_path, model_path = loader.df_path, loader.model_path
+    else:
+        model, df_path, model_path = _example_robot_data_model(name)
+        model, visual, collision = pin.Model(model), None, None  # the cached one stays intact
+    urdf_path = Path(df_path).resolve()
+    package_dirs = (str(Path(model_path).resolve()),)
+    return model, visual, collision, urdf_path, package_dirs
+
+
+def _run_loader(name: str, cls: type):
+    """Instantiate an example-robot-data loader; its failures become a :class:`RobotError`."""
+    try:
+        return cls()
+    except (ImportError, OSError, ValueError, RuntimeError, AttributeError, KeyError) as exc:
+        raise RobotError(
+            f"example-robot-data cannot load model {name!r} ({type(exc).__name__}: "
+            f"{' '.join(str(exc).split())}); check the example-robot-data installation, or give "
+            "the robot's URDF instead (--urdf FILE.urdf)"
+        ) from exc
+
+
+@functools.lru_cache(maxsize=16)
+def _example_robot_data_model(name: str) -> tuple[pin.Model, str, str]:
+    """The kinematic and inertial model of an example-robot-data robot, its file and folder.
+
+    A loader that only reads a URDF (most of them) is replaced by what it does to the model:
+    build it from the URDF, with a free-flyer root if the robot has one, and read the rotor
+    parameters of its SRDF if it uses them; this skips the meshes, which take seconds to load and
+    which a simulation without drawing does not need. A loader that changes the model itself
+    (``human`` rotates its root, ``talos_legs`` builds a model of its own) is run as it is.
+    Do not modify the returned model (it is shared): copy it.
+    """
+    import example_robot_data as erd
+    from example_robot_data.robots_loader import RobotLoader, getModelPath
+
+    cls = erd.ROBOTS[name]
+    plain = cls.__init__ is RobotLoader.__init__ and bool(cls.urdf_filename)
+    if not plain:
+        loader = _run_loader(name, cls)
+        return loader.robot.model, loader.df_path, loader.model_path
+    relative = str(Path(cls.path) / cls.urdf_subpath / cls.urdf_filename)
+    try:
+        model_path = cls.model_path or getModelPath(relative)
+        df_path = str(Path(model_path) / relative)
+        root = pin.JointModelFreeFlyer() if cls.free_flyer else None
+        model = (
+            pin.buildModelFromUrdf(df_path)
+            if root is None
+            else pin.buildModelFromUrdf(df_path, root)
+        )
+        if cls.srdf_filename and cls.has_rotor_parameters:
+            srdf = str(Path(model_path) / cls.path / cls.srdf_subpath / cls.srdf_filename)
+            pin.loadRotorParameters(model, srdf, False)
+            model.armature = np.multiply(
+                np.asarray(model.rotorInertia).flat,
+                np.square(np.asarray(model.rotorGearRatio).flat),
+            )
+    except (OSError, ValueError, RuntimeError) as exc:
+        raise RobotError(
+            f"example-robot-data cannot load model {name!r} ({type(exc).__name__}: "
+            f"{' '.join(str(exc).split())}); check the example-robot-data installation, or give "
+            "the robot's URDF instead (--urdf FILE.urdf)"
+        ) from exc
+    return model, df_path, model_path
 
 
 def _inspect_urdf(path: Path) -> None:
@@ -359,18 +718,25 @@ def _inspect_urdf(path: Path) -> None:
         _check_rotational_inertia(np.asarray(inertial.inertia, dtype=float), f"link {link.name!r}")
 
 
-def _check_rotational_inertia(inertia: np.ndarray, what: str) -> None:
-    """Raise unless a 3×3 inertia is symmetric, positive definite and obeys the triangle rule."""
+def _check_rotational_inertia(inertia: np.ndarray, what: str, strict: bool = True) -> None:
+    """Raise unless a 3×3 inertia is symmetric, positive definite and obeys the triangle rule.
+
+    Args:
+        inertia: the rotational inertia about the centre of mass [kg·m²].
+        what: the body, for messages.
+        strict: require positive principal moments; False also accepts zero ones (a point mass,
+            as some example-robot-data models give bodies that exopin only ever locks).
+    """
     if inertia.shape != (3, 3) or not np.all(np.isfinite(inertia)):
         raise RobotError(f"{what} has a non-finite or malformed inertia tensor")
     if not np.allclose(inertia, inertia.T, atol=1e-12):
         raise RobotError(f"{what} has a non-symmetric inertia tensor")
     principal = np.linalg.eigvalsh(inertia)
     tol = 1e-9 * max(1.0, float(np.max(np.abs(principal))))
-    if principal[0] <= 0.0:
+    if principal[0] <= 0.0 if strict else principal[0] < -tol:
         raise RobotError(
             f"{what} has a non-physical inertia: principal moments {principal.tolist()} must all "
-            "be positive [kg m^2]"
+            "be positive [kg m^2]; give its link a physical <inertial>, or lock the joint"
         )
     a, b, c = principal
     if a + b < c - tol:
@@ -380,14 +746,15 @@ def _check_rotational_inertia(inertia: np.ndarray, what: str) -> None:
         )
 
 
-def _check_inertias(model: pin.Model, label: str) -> None:
+def _check_inertias(model: pin.Model, label: str, strict: bool = True) -> None:
+    """Check each joint's body inertia (``strict``: see :func:`_check_rotational_inertia`)."""
     for i in range(1, model.njoints):
         inertia = model.inertias[i]
         if inertia.mass < 0.0 or not np.isfinite(inertia.mass):
             raise RobotError(f"body of joint {model.names[i]!r} in {label} has mass {inertia.mass}")
         if inertia.mass > 0.0:
             _check_rotational_inertia(
-                np.array(inertia.inertia), f"body of joint {model.names[i]!r} in {label}"
+                np.array(inertia.inertia), f"body of joint {model.names[i]!r} in {label}", strict
             )
 
 

@@ -11,7 +11,9 @@ def joint_array(value: object, n: int, name: str, *, allow_zero: bool = False) -
     """Validate a gain given as a scalar or one value per joint; return a float array (n,).
 
     Shared by the controllers' gains, the observer and the patient models (the check happens
-    once, at construction).
+    once, at construction). The values are in model order (``Robot.joint_names``); a list from a
+    configuration, which follows ``[robot] joints``, is permuted into model order by
+    :func:`exopin.config.per_joint` before it gets here.
 
     Raises:
         ConfigError: wrong shape, non-finite, negative, or zero when ``allow_zero`` is False.
