@@ -99,7 +99,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     # passive ones), with --urdf overriding its file.
     full = load_config(args.config)
     robot = build_robot(full, urdf=args.urdf)
-    config = parse_impedance_table(full.get("impedance") or {}, robot.joint_names)
+    from exopin.roles import default_rules, print_assignments
+
+    print_assignments(full, robot)
+    rules = default_rules(robot)  # each joint's default schedule by its role
+    config = parse_impedance_table(full.get("impedance") or {}, robot.joint_names, rules)
     overrides = {
         k: v
         for k, v in (

@@ -26,7 +26,7 @@ Schema (every key optional; unknown keys and wrong types are a ConfigError namin
     K_d = [5.0, 3000.0]       # [N·m/rad]
 
     [impedance.joints.knee_flexion]   # per joint (a robot joint name); a joint or profile that
-    K_d = 300.0                       # is not given keeps the default rule of its name
+    K_d = 300.0                       # is not given keeps the default of its role (or name)
     C_d = { phase = [0.0, 0.45, 0.6, 0.75], value = [25.0, 25.0, 10.0, 10.0] }
 
     [impedance.matrices]      # full n×n targets, rows in the robot's joint order
@@ -59,6 +59,7 @@ from exopin.impedance.targets import (
     ImpedanceTargets,
     MatrixSchedule,
     default_joint_schedule,
+    schedule_rules,
 )
 
 
@@ -175,9 +176,20 @@ _TOP_KEYS = (
 )  # fmt: skip
 
 
-def parse_impedance_table(table: Mapping, joint_names: Sequence[str]) -> ImpedanceConfig:
-    """Parse an ``[impedance]`` table (a dict from TOML) for the robot's joints."""
+def parse_impedance_table(
+    table: Mapping, joint_names: Sequence[str], rules: Mapping[str, str] | None = None
+) -> ImpedanceConfig:
+    """Parse an ``[impedance]`` table (a dict from TOML) for the robot's joints.
+
+    Args:
+        table: the table.
+        joint_names: the robot's active joints.
+        rules: the default schedule (a key of
+            :data:`~exopin.impedance.targets.DEFAULT_SCHEDULES`) of each joint by role
+            (:func:`exopin.roles.default_rules`); joints it does not name use their name's rule.
+    """
     joint_names = tuple(joint_names)
+    chosen = dict(zip(joint_names, schedule_rules(joint_names, rules), strict=True))
     t = _table(table, "impedance", _TOP_KEYS)
     kw: dict = {}
     if "period" in t:
@@ -250,7 +262,7 @@ def parse_impedance_table(table: Mapping, joint_names: Sequence[str]) -> Impedan
             parts.append(
                 _joint_schedule(spec[name], key)
                 if name in spec
-                else default_joint_schedule(j, name)
+                else default_joint_schedule(j, name, chosen[j])
             )
         profiles[name] = MatrixSchedule.diagonal(parts, name)
     targets = ImpedanceTargets(
@@ -260,14 +272,17 @@ def parse_impedance_table(table: Mapping, joint_names: Sequence[str]) -> Impedan
 
 
 def load_impedance_config(
-    path: str | os.PathLike[str] | None, joint_names: Sequence[str]
+    path: str | os.PathLike[str] | None,
+    joint_names: Sequence[str],
+    rules: Mapping[str, str] | None = None,
 ) -> ImpedanceConfig:
     """Read the ``[impedance]`` table of a TOML file.
 
-    Defaults are used when ``path`` is None or the file has no such table.
+    Defaults are used when ``path`` is None or the file has no such table; ``rules`` as in
+    :func:`parse_impedance_table`.
     """
     if path is None:
-        return parse_impedance_table({}, joint_names)
+        return parse_impedance_table({}, joint_names, rules)
     path = Path(path)
     try:
         with path.open("rb") as handle:
@@ -276,4 +291,4 @@ def load_impedance_config(
         raise ConfigError(f"configuration file {str(path)!r} does not exist") from exc
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"configuration file {str(path)!r} is not valid TOML: {exc}") from exc
-    return parse_impedance_table(data.get("impedance", {}), joint_names)
+    return parse_impedance_table(data.get("impedance", {}), joint_names, rules)

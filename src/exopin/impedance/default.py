@@ -1,12 +1,12 @@
 """The certified default design for a robot's joints at a gait period, designed once and cached.
 
 The simulator's IMP-* controllers use this when no ``--impedance`` file is given: the default
-targets of :mod:`.targets` (rule by joint name), or those of the run's ``[impedance]`` table,
-designed at the run's gait period, certified, and cached under the user's cache directory
-(``$EXOPIN_CACHE_DIR``, else ``$XDG_CACHE_HOME/exopin``, else ``~/.cache/exopin``) in a file keyed
-by a hash of everything that determines it. A cached file is certified again when loaded (never
-trusted); a missing, unreadable or stale file is designed again. A design that fails its
-certificate is never returned.
+targets of :mod:`.targets` (schedule by joint role, else by name), or those of the run's
+``[impedance]`` table, designed at the run's gait period, certified, and cached under the user's
+cache directory (``$EXOPIN_CACHE_DIR``, else ``$XDG_CACHE_HOME/exopin``, else ``~/.cache/exopin``)
+in a file keyed by a hash of everything that determines it. A cached file is certified again when
+loaded (never trusted); a missing, unreadable or stale file is designed again. A design that fails
+its certificate is never returned.
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ from exopin.errors import ExopinError, UncertifiedImpedance
 from exopin.impedance.config import DesignSettings, parse_impedance_table
 from exopin.impedance.result import FORMAT, ImpedanceDesign, load_design
 from exopin.impedance.search import design_impedance
-from exopin.impedance.targets import ImpedanceTargets
+from exopin.impedance.targets import ImpedanceTargets, schedule_rules
 
 #: Bump when the default targets or the design method change, to invalidate caches.
 DEFAULT_VERSION = 1
@@ -37,21 +37,32 @@ def cache_dir() -> Path:
 
 
 def _config(
-    joint_names: tuple[str, ...], period: float, table: Mapping | None
+    joint_names: tuple[str, ...],
+    period: float,
+    table: Mapping | None,
+    rules: Mapping[str, str] | None = None,
 ) -> tuple[ImpedanceTargets, DesignSettings]:
     if not table:
-        return ImpedanceTargets.default(joint_names), DesignSettings(period=float(period))
-    config = parse_impedance_table(table, joint_names)
+        targets = ImpedanceTargets.default(joint_names, rules=rules)
+        return targets, DesignSettings(period=float(period))
+    config = parse_impedance_table(table, joint_names, rules)
     return config.targets, replace(config.settings, period=float(period))
 
 
-def default_key(joint_names: Sequence[str], period: float, table: Mapping | None = None) -> str:
-    """The cache key: a hash of the targets, settings, period and file format."""
-    targets, settings = _config(tuple(joint_names), period, table)
+def default_key(
+    joint_names: Sequence[str],
+    period: float,
+    table: Mapping | None = None,
+    rules: Mapping[str, str] | None = None,
+) -> str:
+    """The cache key: a hash of the targets, each joint's schedule, settings, period, format."""
+    joint_names = tuple(joint_names)
+    targets, settings = _config(joint_names, period, table, rules)
     payload = {
         "version": DEFAULT_VERSION,
         "format": FORMAT,
         "targets": targets.fingerprint(),
+        "schedules": list(schedule_rules(joint_names, rules)),
         "settings": repr(settings),
         "period": float(period).hex(),
     }
@@ -64,6 +75,7 @@ def default_design(
     config: Mapping | None = None,
     *,
     cache: bool = True,
+    rules: Mapping[str, str] | None = None,
 ) -> ImpedanceDesign:
     """The certified default impedance for these joints at gait period T [s].
 
@@ -73,6 +85,8 @@ def default_design(
         config: an ``[impedance]`` table (:mod:`.config`) whose targets and settings replace the
             defaults; None or empty: the default targets of :mod:`.targets`.
         cache: read and write the cache (False: always design, write nothing).
+        rules: the default schedule of each joint by role (:func:`exopin.roles.default_rules`);
+            joints it does not name, or None, use the rule of their name.
 
     Raises:
         ConfigError, ImpedanceError: the ``config`` table is not valid.
@@ -81,8 +95,9 @@ def default_design(
         UncertifiedImpedance: the design does not pass its certificate.
     """
     joint_names = tuple(joint_names)
-    targets, s = _config(joint_names, period, config)
-    path = cache_dir() / f"impedance-default-{default_key(joint_names, period, config)}.npz"
+    targets, s = _config(joint_names, period, config, rules)
+    key = default_key(joint_names, period, config, rules)
+    path = cache_dir() / f"impedance-default-{key}.npz"
     if cache and path.is_file():
         try:
             design = load_design(path, period, joint_names=joint_names)

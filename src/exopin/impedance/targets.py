@@ -20,12 +20,17 @@ damping ratio ζ = C/(2√(KM)) near 0.6–0.7, and the virtual inertia is lower
 the leg feels lighter to the patient. Magnitudes suit the default leg (joint inertias ≈ 1–3 kg·m²):
 natural frequencies √(K/M) of 1.5–3 Hz, well below the bandwidth of a 1 kHz inner loop.
 
-Joints are matched by name (lower case), first rule that applies:
+Given the robot, each joint's schedule comes from its role (:func:`exopin.roles.identify_joints`:
+found from the geometry, so any joint naming works): hip flexion → sagittal hip, hip abduction or
+rotation → frontal hip, knee → knee, ankle → ankle, no role → generic
+(:func:`exopin.roles.default_rules` gives them; pass them as ``rules``). Without the robot, joints
+are matched by name (lower case), first rule that applies:
 
 ====================================  ===================  ===============================
 substring in the joint name           schedule             K_d* stance → swing [N·m/rad]
 ====================================  ===================  ===============================
-``abduction``, ``adduction``          frontal hip          500 → 350 (lateral stability)
+``abduction``, ``adduction``,         frontal hip          500 → 350 (lateral stability)
+``hip_roll``, ``hip_yaw``
 ``knee``                              knee                 350 → 80
 ``ankle``, ``plantar``, ``dorsi``     ankle                200 → 50
 ``flexion``, ``extension``, ``hip``   sagittal hip         400 → 150
@@ -176,7 +181,7 @@ DEFAULT_SCHEDULES: dict[str, tuple[tuple[float, ...], tuple, tuple, tuple]] = {
 }  # fmt: skip
 
 _RULES = (
-    (("abduction", "adduction"), "abduction"),
+    (("abduction", "adduction", "hip_roll", "hip_yaw", "hiproll", "hipyaw"), "abduction"),
     (("knee",), "knee"),
     (("ankle", "plantar", "dorsi"), "ankle"),
     (("flexion", "extension", "hip"), "hip"),
@@ -192,10 +197,33 @@ def default_rule(joint_name: str) -> str:
     return "generic"
 
 
-def default_joint_schedule(joint_name: str, profile: str) -> tuple[np.ndarray, np.ndarray]:
-    """The default (phases, values) of one profile (``"M_d"``, ``"C_d"``, ``"K_d"``) of a joint."""
-    phase, *values = DEFAULT_SCHEDULES[default_rule(joint_name)]
+def default_joint_schedule(
+    joint_name: str, profile: str, rule: str | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """The default (phases, values) of one profile (``"M_d"``, ``"C_d"``, ``"K_d"``) of a joint.
+
+    Args:
+        joint_name: the joint.
+        profile: ``"M_d"``, ``"C_d"`` or ``"K_d"``.
+        rule: a key of :data:`DEFAULT_SCHEDULES` (the joint's role); None: by name
+            (:func:`default_rule`).
+    """
+    key = default_rule(joint_name) if rule is None else rule
+    if key not in DEFAULT_SCHEDULES:
+        raise ImpedanceError(
+            f"joint {joint_name!r}: no default schedule {key!r}; schedules: "
+            + ", ".join(DEFAULT_SCHEDULES)
+        )
+    phase, *values = DEFAULT_SCHEDULES[key]
     return np.array(phase), np.array(values[PROFILE_NAMES.index(profile)], dtype=float)
+
+
+def schedule_rules(
+    joint_names: Sequence[str], rules: Mapping[str, str] | None = None
+) -> tuple[str, ...]:
+    """The :data:`DEFAULT_SCHEDULES` key of each joint: ``rules[joint]``, else by name."""
+    rules = rules or {}
+    return tuple(rules.get(j) or default_rule(j) for j in joint_names)
 
 
 @dataclass(frozen=True)
@@ -295,11 +323,27 @@ class ImpedanceTargets:
     def default(
         cls,
         joint_names: Sequence[str],
-        schedule: Callable[[str, str], tuple[np.ndarray, np.ndarray]] = default_joint_schedule,
+        schedule: Callable[[str, str], tuple[np.ndarray, np.ndarray]] | None = None,
+        rules: Mapping[str, str] | None = None,
         **kwargs,
     ) -> ImpedanceTargets:
-        """The clinical default targets for the joints (rule by name, module docstring)."""
+        """The clinical default targets for the joints (module docstring).
+
+        Args:
+            joint_names: the joints.
+            schedule: ``(joint, profile) -> (phases, values)``; None: :func:`default_joint_schedule`
+                with the rule of ``rules``.
+            rules: the :data:`DEFAULT_SCHEDULES` key of some or all joints (their roles,
+                :func:`exopin.roles.default_rules`); the others by name.
+            **kwargs: bounds, tolerance, weights.
+        """
         joint_names = tuple(joint_names)
+        if schedule is None:
+            chosen = dict(zip(joint_names, schedule_rules(joint_names, rules), strict=True))
+
+            def schedule(j: str, name: str) -> tuple[np.ndarray, np.ndarray]:
+                return default_joint_schedule(j, name, chosen[j])
+
         profiles = {
             name: MatrixSchedule.diagonal([schedule(j, name) for j in joint_names], name)
             for name in PROFILE_NAMES

@@ -9,7 +9,14 @@ and the smooth periodic interpolant.
 """
 
 from exopin.reference.files import parse_csv, parse_mot, read_csv, read_mot, read_table
-from exopin.reference.mapping import AUTO_RULES, AutoRule, JointMap, map_table, resolve_mapping
+from exopin.reference.mapping import (
+    AUTO_RULES,
+    CLINICAL_COLUMNS,
+    AutoRule,
+    JointMap,
+    map_table,
+    resolve_mapping,
+)
 from exopin.reference.normative import (
     ROBOT_COLUMNS,
     SCHWARTZ_CURVES,
@@ -24,12 +31,14 @@ from exopin.reference.sources import (
     load_reference,
     named_table,
     opensim_table,
+    reference_table,
 )
 from exopin.reference.table import MIN_ROWS, GaitTable
 from exopin.reference.trajectory import DEFAULT_PERIOD, GaitTrajectory
 
 __all__ = [
     "AUTO_RULES",
+    "CLINICAL_COLUMNS",
     "DEFAULT_PERIOD",
     "MIN_ROWS",
     "OPENSIM_FILES",
@@ -51,6 +60,7 @@ __all__ = [
     "read_csv",
     "read_mot",
     "read_table",
+    "reference_table",
     "resolve_mapping",
     "schwartz_sd",
     "schwartz_table",

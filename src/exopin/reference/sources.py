@@ -23,6 +23,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from importlib.resources import files
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -32,6 +33,9 @@ from exopin.reference.mapping import MappingSpec, map_table
 from exopin.reference.normative import SCHWARTZ_SPEEDS, schwartz_table
 from exopin.reference.table import GaitTable
 from exopin.reference.trajectory import DEFAULT_PERIOD, GaitTrajectory
+
+if TYPE_CHECKING:  # pragma: no cover
+    from exopin.roles import JointRole
 
 OPENSIM_FILES = ("normal", "crouch2")
 """The OpenSim tutorial motions shipped in ``exopin.data.gait/opensim``."""
@@ -101,12 +105,30 @@ def _is_named(source: str) -> bool:
     return key in ("natural", "second") or key.startswith(("schwartz:", "opensim:"))
 
 
+def reference_table(source: str | Path) -> GaitTable:
+    """The gait table of a reference: a named one or a file (see :func:`load_reference`).
+
+    Raises:
+        TrajectoryError: for an unknown name or a missing or malformed file.
+    """
+    if isinstance(source, Path):
+        return read_table(source)
+    if not isinstance(source, str):
+        raise TrajectoryError(
+            f"gait reference source {source!r}: give a reference name or a file path"
+        )
+    if not _is_named(source) and (Path(source).suffix.lower() in READERS or Path(source).exists()):
+        return read_table(source)
+    return named_table(source)
+
+
 def load_reference(
     source: str | Path,
     joint_names: Sequence[str],
     period: float = DEFAULT_PERIOD,
     mapping: MappingSpec | None = None,
     harmonics: int | None = None,
+    roles: Sequence[JointRole] | None = None,
 ) -> GaitTrajectory:
     """Load a gait reference θ_d(t) for the robot's joints.
 
@@ -121,6 +143,9 @@ def load_reference(
             (:func:`exopin.reference.mapping.resolve_mapping`).
         harmonics: Fourier low-pass of the cycle (:class:`GaitTrajectory`); None interpolates
             the samples exactly, except for ``second``, which uses :data:`SECOND_HARMONICS`.
+        roles: the joints' roles (:func:`exopin.roles.identify_joints`, in ``joint_names``
+            order): joints the name rules do not map read the column of their clinical quantity
+            with their geometric sign. None: by name only.
 
     Returns:
         The periodic trajectory, angles in radians.
@@ -129,19 +154,8 @@ def load_reference(
         TrajectoryError: for an unknown name, a missing or malformed file, a joint with no
             column, or a non-positive period.
     """
-    if isinstance(source, Path):
-        table = read_table(source)
-    elif not isinstance(source, str):
-        raise TrajectoryError(
-            f"gait reference source {source!r}: give a reference name or a file path"
-        )
-    elif not _is_named(source) and (
-        Path(source).suffix.lower() in READERS or Path(source).exists()
-    ):
-        table = read_table(source)
-    else:
-        table = named_table(source)
-    degrees = map_table(table, joint_names, mapping)
+    table = reference_table(source)
+    degrees = map_table(table, joint_names, mapping, roles)
     if harmonics is None and isinstance(source, str) and source.strip().lower() == "second":
         harmonics = SECOND_HARMONICS
     return GaitTrajectory(

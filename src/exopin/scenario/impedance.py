@@ -28,17 +28,22 @@ def build_impedance(
         robot: the robot (joint names).
         period: the run's gait period T [s].
         path: a design written by ``scripts/design_impedance.py``; None: the certified default
-            design for these joints and targets (designed at first use and cached).
+            design for these joints and targets (designed at first use and cached), each joint's
+            default schedule chosen by its role (:func:`exopin.roles.default_rules`).
 
     Raises:
         UncertifiedImpedance: the design fails its certificate at this period (or its joints are
             not the robot's).
     """
+    from exopin.roles import default_rules
+
     path = None if path is None else str(resolve_path(str(path)))
+    rules = default_rules(robot) if path is None else None
     key = json.dumps(
-        [path, file_mtime(path), list(robot.joint_names), period, config.get("impedance") or None],
+        [path, file_mtime(path), list(robot.joint_names), period, config.get("impedance") or None,
+         rules],
         sort_keys=True,
-    )
+    )  # fmt: skip
     return _impedance_cached(key)
 
 
@@ -47,10 +52,10 @@ def _impedance_cached(key: str):
     """Load or design (and certify) an impedance once per process; designs are immutable."""
     from exopin.impedance import default_design, load_design
 
-    path, _, joint_names, period, table = json.loads(key)
+    path, _, joint_names, period, table, rules = json.loads(key)
     if path is not None:
         return load_design(path, period=period, joint_names=tuple(joint_names))
-    return default_design(tuple(joint_names), period, table)
+    return default_design(tuple(joint_names), period, table, rules=rules)
 
 
 def impedance_table(design, period: float, dt: float) -> TabulatedImpedance:
