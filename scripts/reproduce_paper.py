@@ -12,8 +12,10 @@ Example:
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 import time
+from pathlib import Path
 
 from exopin.cli import add_config_option, run
 
@@ -34,11 +36,13 @@ def main(argv=None) -> int:
 
     from tqdm import tqdm
 
-    from exopin.config import load_config
-    from exopin.paper import reproduce
+    from exopin.config import PAPER_LAW_CONFIG, load_config
+    from exopin.experiment import stop_lines
+    from exopin.paper import TRAJECTORIES, reproduce
 
-    config = load_config(
-        args.config, {"scenario.seed": args.seed, "scenario.duration": args.duration}
+    config = load_config(  # the paper's law (no ASMC anti-windup) unless a --config says otherwise
+        [PAPER_LAW_CONFIG, *(args.config or [])],
+        {"scenario.seed": args.seed, "scenario.duration": args.duration},
     )
     start = time.perf_counter()
     with tqdm(total=14, desc="runs", unit="run", file=sys.stderr) as bar:
@@ -49,6 +53,10 @@ def main(argv=None) -> int:
             workers=args.workers,
             progress=lambda name: (bar.set_postfix_str(name), bar.update()),
         )
+    for trajectory in TRAJECTORIES:  # every safety stop, and what it does to the metrics
+        results = json.loads((Path(args.out) / trajectory / "metrics.json").read_text())
+        for line in stop_lines(results, label=trajectory):
+            print(line, file=sys.stderr)
     print(report)
     print(f"wrote {args.out} in {time.perf_counter() - start:.1f} s")
     return 0

@@ -164,7 +164,7 @@ def test_a_patient_pushing_past_the_threshold_triggers_the_stop_at_the_configure
     k_stop = k0 + hold - 1
     after = slice(k_stop + 1, None)
     if mode == "damping":
-        B = np.array([40.0, 40.0, 10.0])
+        B = np.array([40.0, 40.0, 5.0])  # default.toml, each below its cap ¼·ω0·I (270, 57, 5.25)
         np.testing.assert_allclose(log.tau_cmd[after], -B * log.z2[after], rtol=1e-12)
     else:
         ramp = log.tau_cmd[k_stop + 1 : k_stop + 1 + int(0.2 / log.dt)]
@@ -212,6 +212,191 @@ def test_range_of_motion_and_saturation_stops():
             names, tau_e_limit=1.0, tau_e_time=0.1, rom_lower=-1.0, rom_upper=1.0,
             saturation_time=1.0, effort_limit=1.0, stop_mode="brake",
         )  # fmt: skip
+
+
+# ---------------------------------------------------------------- saturation window, chattering
+
+DT = 1e-3
+LIMIT = 10.0
+
+
+def _one_joint(**kwargs):
+    """A 1-joint supervisor that watches only the command (no interaction, no range of motion)."""
+    options = {"saturation_time": 0.2, "chattering_limit": np.inf}
+    options.update(kwargs)
+    sup = SafetySupervisor(
+        ("j",), tau_e_limit=np.inf, tau_e_time=0.1, rom_lower=-np.inf, rom_upper=np.inf,
+        effort_limit=LIMIT, stop_mode="ramp", ramp_time=0.0, **options,
+    )  # fmt: skip
+    sup.reset(DT)
+    return sup
+
+
+def _drive(sup, commands):
+    """Feed the commands tick by tick; the tick of the first stop, or None."""
+    zero = np.zeros(1)
+    for k, tau in enumerate(commands):
+        out = sup.step(k * DT, zero, zero, zero, np.array([tau]))
+        if sup.stopped:
+            assert out[0] == 0.0  # ramp over 0 s: the torque is off from the stop tick on
+            return k
+        assert out[0] == tau  # untouched before the stop
+    return None
+
+
+def _bang_bang_through_zero(ticks):
+    """+L, 0, −L, 0, +L, ...: at the limit every other tick, never two ticks in a row."""
+    return [(0.0, LIMIT, 0.0, -LIMIT)[(k + 1) % 4] for k in range(ticks)]
+
+
+def test_the_saturation_window_catches_a_bang_bang_command_that_crosses_zero():
+    """Saturated every other tick: the 200th saturated tick (t_sat/dt = 200) is tick 2·199 = 398.
+
+    The count within the 0.5 s window (500 ticks) grows by one every two ticks and nothing has
+    left the window yet at tick 398, so the stop fires at t = 0.398 s (≈ 2·t_sat). With the window
+    equal to t_sat (the old "200 ticks in a row" rule) the same command never stops: at most one
+    saturated tick in a row, and at most 100 within any 200.
+    """
+    commands = _bang_bang_through_zero(2000)
+    sup = _one_joint(saturation_window=0.5)
+    assert _drive(sup, commands) == 398
+    assert sup.events[0].kind == "saturation" and sup.stop_time == pytest.approx(0.398)
+    assert abs(sup.events[0].value) == LIMIT
+    assert _drive(_one_joint(saturation_window=0.2), commands) is None
+    # ±L at every tick: at the limit at every tick, so the 200th tick (k = 199) stops, as before.
+    flipping = [LIMIT * (-1) ** k for k in range(1000)]
+    assert _drive(_one_joint(saturation_window=0.5), flipping) == 199
+    assert _drive(_one_joint(saturation_window=0.2), flipping) == 199
+
+
+def test_short_saturation_bursts_below_the_window_threshold_do_not_stop():
+    """60-tick bursts every 250 ticks: 120 saturated ticks in any 500 (< 200); none stops.
+
+    Over the 3 s run 720 ticks are saturated (12 bursts), so a count that never forgets would
+    stop. The same bursts every 120 ticks (50 % duty) stop: 60 per burst, the 200th saturated
+    tick is the 20th of the fourth burst (which starts at 360), tick 379 (all within the window).
+    """
+    sparse = [LIMIT if k % 250 < 60 else 0.5 * LIMIT for k in range(3000)]
+    assert sum(abs(t) >= LIMIT for t in sparse) == 720
+    assert _drive(_one_joint(), sparse) is None
+    dense = [LIMIT if k % 120 < 60 else 0.5 * LIMIT for k in range(3000)]
+    assert _drive(_one_joint(), dense) == 379
+
+
+def test_the_chattering_watch_stops_a_limit_to_limit_command_and_not_a_gait_sinusoid():
+    """Σ|Δτ| over the 0.2 s window against c·L·0.2 s = 300·10·0.2 = 600 N·m, checked every 20 ticks.
+
+    ±L at every tick from zero: Σ|Δτ| after tick k is L + 2L·k; 390 N·m at the end of the first
+    block (k = 19), 790 N·m > 600 at the second (k = 39): a stop at t = 0.039 s with a mean rate of
+    790 / 0.2 = 3950 N·m/s. Flipping every 5 ticks: L + 2L·⌊k/5⌋ exceeds 600 from k = 150 on, the
+    block ending at k = 159 sees 630 N·m. A sinusoid at the gait rate (T = 1.1 s) with 0.9 L
+    amplitude has a mean rate of 4·0.9 L / T = 33 N·m/s, far below 3000.
+    """
+    sup = _one_joint(saturation_time=np.inf, chattering_limit=300.0)
+    assert _drive(sup, [LIMIT * (-1) ** k for k in range(1000)]) == 39
+    event = sup.events[0]
+    assert event.kind == "chattering" and event.joint == "j" and event.stop
+    assert event.value == pytest.approx(3950.0, rel=1e-12)
+    sup = _one_joint(saturation_time=np.inf, chattering_limit=300.0)
+    assert _drive(sup, [LIMIT * (-1) ** (k // 5) for k in range(1000)]) == 159
+    assert sup.events[0].value == pytest.approx(630.0 / 0.2, rel=1e-12)
+    # A command far beyond the limits counts as the drive's saturated torque: the same stop.
+    sup = _one_joint(saturation_time=np.inf, chattering_limit=300.0)
+    assert _drive(sup, [1e4 * LIMIT * (-1) ** k for k in range(1000)]) == 39
+    t = np.arange(10000) * DT
+    smooth = 0.9 * LIMIT * np.sin(2.0 * np.pi * t / 1.1)
+    assert _drive(_one_joint(chattering_limit=300.0), smooth.tolist()) is None
+
+
+def test_window_and_chattering_settings_are_checked():
+    with pytest.raises(ConfigError, match="saturation_window"):
+        _one_joint(saturation_window=0.1)  # shorter than saturation_time = 0.2 s
+    with pytest.raises(ConfigError, match="chattering_limit"):
+        _one_joint(chattering_limit=0.0)
+    with pytest.raises(ConfigError, match="inertia"):
+        _one_joint(inertia=0.0)
+
+
+# ---------------------------------------------------------------- the damping stop on a light joint
+
+
+def _foot():
+    """A 1 kg foot on a horizontal hinge: a point mass at 0.1 m plus 1e-3 kg·m² about the axis.
+
+    I = 1·0.1² + 0.001 = 0.011 kg·m²; no gravity, so the damper alone acts: the stopped velocity
+    should decay as (1 − B·dt/I)^k, without ever changing sign.
+    """
+    import pinocchio as pin
+
+    model = pin.Model()
+    j = model.addJoint(0, pin.JointModelRY(), pin.SE3.Identity(), "ankle")
+    inertia = pin.Inertia(1.0, np.array([0.0, 0.0, -0.1]), np.diag([1e-3, 1e-3, 1e-3]))
+    model.appendBodyToJoint(j, inertia, pin.SE3.Identity())
+    model.gravity.linear[:] = 0.0
+    return model
+
+
+def _stopped_foot(supervisor, ticks=400, v0=2.0):
+    """The closed loop of exopin.simulation on the foot, stopped at tick 0: true velocities."""
+    from exopin.observer import ExtendedStateObserver, nominal_b0
+    from exopin.plant import Plant
+
+    model = _foot()
+    plant = Plant(model, dt=DT, substeps=1, effort_limit=20.0)
+    plant.reset(np.zeros(1), np.array([v0]))
+    observer = ExtendedStateObserver(nominal_b0(model), 200.0, 0.005, DT)
+    observer.reset(np.zeros(1), np.array([v0]))
+    supervisor.reset(DT)
+    zero, v = np.zeros(1), []
+    for k in range(ticks):
+        q = plant.q.copy()
+        v.append(float(plant.v[0]))
+        command = np.array([25.0 if k == 0 else 0.0])  # saturated at tick 0: stop (t_sat = 1 ms)
+        tau = supervisor.step(k * DT, q, observer.z2, zero, command)
+        observer.update(q, plant.step(tau, zero, zero).copy())
+    assert supervisor.stopped and supervisor.stop_time == 0.0
+    return np.array(v)
+
+
+def _foot_supervisor(**kwargs):
+    return SafetySupervisor(
+        ("ankle",), tau_e_limit=np.inf, tau_e_time=0.1, rom_lower=-np.inf, rom_upper=np.inf,
+        saturation_time=1e-3, effort_limit=20.0, damping=20.0, **kwargs,
+    )  # fmt: skip
+
+
+def test_the_damping_stop_is_capped_by_the_inertia_and_decays_without_ringing():
+    """B = 20 N·m·s/rad on I = 0.011 kg·m²: B·dt/I = 1.8 and B/I = 9 ω0, the velocity rings.
+
+    Capped at ¼·ω0·I = 0.25·200·0.011 = 0.55 N·m·s/rad (B·dt/I = 0.05), it decays monotonically
+    at about B/I = 50 /s: below 2·e^{−50·0.3} ≈ 6e-7 rad/s after 0.3 s (allowing for the
+    observer's start, < 1e-4).
+    """
+    from exopin.observer import nominal_b0
+
+    inertia = 1.0 / nominal_b0(_foot())
+    assert inertia[0] == pytest.approx(0.011, rel=1e-9)
+    ringing = _stopped_foot(_foot_supervisor())  # today's rule: no cap
+    assert np.count_nonzero(np.diff(np.sign(ringing)) != 0) >= 2, "B = 20 must ring here"
+    assert ringing.min() < -0.01  # swings back by more than 0.5 % of v0 = 2 rad/s
+    sup = _foot_supervisor(inertia=inertia, velocity_bandwidth=200.0)
+    with pytest.warns(UserWarning, match="ankle 20 > 0.55"):
+        v = _stopped_foot(sup)
+    assert sup.damping_applied[0] == pytest.approx(0.55, rel=1e-9)
+    assert np.all(v > 0.0), "no sign change"
+    assert np.all(np.diff(v) <= 0.0), "monotonic decay"
+    assert v[300] < 1e-4
+
+
+def test_the_default_leg_keeps_its_configured_damping():
+    """The 3-DOF leg's B = (40, 40, 5) is below ¼·ω0·I = 50·(4.805, 1.501, 0.1487) ≈ (240, 75, 7.4)
+    (I: the effective inertias of exopin.scales, cycle means along the natural gait)."""
+    config = _quiet()
+    world = build_world(config)
+    sup = world.supervisor
+    np.testing.assert_allclose(sup.damping_cap(world.dt), [240.2, 75.04, 7.436], rtol=1e-3)
+    sup.reset(world.dt)
+    np.testing.assert_array_equal(sup.damping_applied, [40.0, 40.0, 5.0])
 
 
 # ---------------------------------------------------------------- effort metrics

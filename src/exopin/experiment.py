@@ -7,6 +7,13 @@ process (the runs are independent and each rebuilds the same world from the same
 results do not depend on the number of workers), and the outputs are written atomically into one
 directory: ``metrics.json``, one ``NAME.npz`` log per controller, the figures as PNG and the
 comparison table as Markdown.
+
+A safety stop is reported everywhere a result is shown: in ``metrics.json`` (each controller's
+``events``, ``stopped_at_s`` and ``metrics_before_stop``), as a ``†`` on the controller's rows of
+the console table (:func:`format_table`) and of ``table.md`` with a note under them, as a vertical
+line on the figures, and as one ``stop:`` line per stop plus a warning on stderr
+(:func:`stop_lines`): after a stop the supervisor's stop mode drives the leg, so the run's metrics
+describe partly that mode, not the controller.
 """
 
 from __future__ import annotations
@@ -27,7 +34,7 @@ from exopin.cli import write_text_atomic
 from exopin.controllers import Controller, TabulatedImpedance
 from exopin.feasibility import demand_report
 from exopin.log import RunLog
-from exopin.metrics import METRIC_KEYS, compute_metrics
+from exopin.metrics import METRIC_KEYS, compute_metrics, stop_metrics
 from exopin.reference import GaitTrajectory
 from exopin.robot import Robot
 from exopin.scenario import (
@@ -58,10 +65,21 @@ class Comparison:
     metrics: dict[str, dict[str, list[float]]] = field(default_factory=dict)
 
     def to_json(self) -> dict[str, Any]:
-        """The content of ``metrics.json``."""
+        """The content of ``metrics.json``.
+
+        Per controller: the metrics, ``wall_time_s``, the supervisor's ``events`` (kind, joint,
+        time, stop, value) and :func:`~exopin.metrics.stop_metrics` (``stopped_at_s``,
+        ``stop_kind``, ``stop_joint``: None without a stop; ``metrics_before_stop``).
+        """
         controllers = {}
         for name, values in self.metrics.items():
-            controllers[name] = {**values, "wall_time_s": self.logs[name].wall_time_s}
+            log = self.logs[name]
+            controllers[name] = {
+                **values,
+                "wall_time_s": log.wall_time_s,
+                "events": list(log.events),
+                **stop_metrics(log),
+            }
         return {"scenario": self.scenario, "controllers": controllers}
 
 
@@ -226,8 +244,69 @@ def _jsonable(value: Any) -> Any:
     return value
 
 
+STOP_MARK = "†"
+
+
+def _first_stops(results: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
+    """The first stop event of each stopped controller of ``metrics.json``'s content."""
+    out = {}
+    for name, entry in results["controllers"].items():
+        stops = [e for e in entry.get("events", ()) if e["stop"]]
+        if stops:
+            out[name] = stops[0]
+    return out
+
+
+def _stop_mode(results: Mapping[str, Any]) -> str:
+    return str(results["scenario"].get("config", {}).get("safety", {}).get("stop_mode", "damping"))
+
+
+def stop_notes(comparison: Comparison | Mapping[str, Any], upper: bool = False) -> list[str]:
+    """One sentence per stopped controller: when, why, and what its metrics then describe.
+
+    Args:
+        comparison: a comparison, or the content of its ``metrics.json``.
+        upper: name the controllers in capitals (as the Markdown tables do).
+    """
+    results = comparison.to_json() if isinstance(comparison, Comparison) else comparison
+    mode = _stop_mode(results)
+    return [
+        f"{STOP_MARK} {name.upper() if upper else name}: stopped at {e['time']:.2f} s "
+        f"({e['kind']}, {e['joint']}); its metrics after the stop describe the supervisor's "
+        f"{mode} stop mode, not the controller (metrics.json: metrics_before_stop)"
+        for name, e in _first_stops(results).items()
+    ]
+
+
+def stop_lines(comparison: Comparison | Mapping[str, Any], label: str | None = None) -> list[str]:
+    """The console report of the safety stops: a ``stop:`` line per stop and a warning per run.
+
+    Args:
+        comparison: a comparison, or the content of its ``metrics.json``.
+        label: added to each controller's name (e.g. the trajectory), or None.
+    """
+    results = comparison.to_json() if isinstance(comparison, Comparison) else comparison
+    mode = _stop_mode(results)
+    lines = []
+    for name, entry in results["controllers"].items():
+        shown = name if label is None else f"{name} ({label})"
+        stops = [e for e in entry.get("events", ()) if e["stop"]]
+        for e in stops:
+            lines.append(f"stop: {shown}, {e['kind']} at {e['joint']}, {e['time']:.2f} s")
+        if stops:
+            lines.append(
+                f"warning: {shown}'s metrics after {stops[0]['time']:.2f} s describe the safety "
+                f"supervisor's {mode} stop mode, not the controller (metrics.json: "
+                "metrics_before_stop has them up to the stop)"
+            )
+    return lines
+
+
 def format_table(comparison: Comparison, keys: Sequence[str] | None = None) -> str:
-    """The comparison as a text table: a row per controller and metric, a column per joint."""
+    """The comparison as a text table: a row per controller and metric, a column per joint.
+
+    A controller the safety supervisor stopped is marked ``†``, with a note under the table.
+    """
     keys = keys or (
         "rms_error_steady_deg",
         "mean_abs_error_steady_deg",
@@ -240,13 +319,17 @@ def format_table(comparison: Comparison, keys: Sequence[str] | None = None) -> s
     joints = comparison.scenario["joint_names"]
     width = max(12, *(len(j) for j in joints))
     lines = [f"{'controller':<10s} {'metric':<28s} " + " ".join(f"{j:>{width}s}" for j in joints)]
+    stopped = {name for name, log in comparison.logs.items() if log.stops}
     for name, values in comparison.metrics.items():
+        shown = f"{name}{STOP_MARK}" if name in stopped else name
         for key in keys:
             cells = " ".join(f"{v:>{width}.3f}" for v in values[key])
-            lines.append(f"{name:<10s} {key:<28s} {cells}")
+            lines.append(f"{shown:<10s} {key:<28s} {cells}")
         lines.append(
-            f"{name:<10s} {'wall_time_s':<28s} {comparison.logs[name].wall_time_s:>{width}.2f}"
+            f"{shown:<10s} {'wall_time_s':<28s} {comparison.logs[name].wall_time_s:>{width}.2f}"
         )
+    if stopped:
+        lines.extend(stop_notes(comparison))
     return "\n".join(lines)
 
 
@@ -277,17 +360,20 @@ def write_outputs(
             comparison.logs, out, comparison.scenario["trajectory"], pool
         )
     metrics, table = out / "metrics.json", out / "table.md"
-    write_text_atomic(metrics, json.dumps(comparison.to_json(), indent=2) + "\n")
+    results = comparison.to_json()
+    write_text_atomic(metrics, json.dumps(results, indent=2) + "\n")
     joints = comparison.scenario["joint_names"]
-    write_text_atomic(
-        table,
-        "\n".join(
-            figures.markdown_table(
-                comparison.metrics, joints, key, list(comparison.metrics), f"**{key}**"
-            )
-            for key in METRIC_KEYS
-        ),
+    marks = {name: f" {STOP_MARK}" for name in _first_stops(results)}
+    text = "\n".join(
+        figures.markdown_table(
+            comparison.metrics, joints, key, list(comparison.metrics), f"**{key}**", marks
+        )
+        for key in METRIC_KEYS
     )
+    notes = stop_notes(results, upper=True)
+    if notes:  # under the tables: which runs were stopped, and what their numbers then mean
+        text += "\n**Safety stops**\n\n" + "".join(f"- {note}\n" for note in notes)
+    write_text_atomic(table, text)
     for future in saving:
         future.result()
     return [*logs, metrics, table, *figures.wait_figures(drawing)]

@@ -2,7 +2,9 @@
 
 Each function takes the logs of one trajectory by controller name and returns a Figure; the
 caller saves it (``save_figure`` writes atomically). Angles are shown in degrees, torques in N·m,
-time in seconds.
+time in seconds. A run the safety supervisor stopped gets a vertical dashed line at the stop, in
+its colour, on every panel where its curves are drawn: what follows is the stop mode, not the
+controller.
 """
 
 from __future__ import annotations
@@ -42,6 +44,20 @@ def _label(name: str) -> str:
     return name.upper()
 
 
+def _mark_stop(ax, log: RunLog, color: str | None = None) -> None:
+    """A vertical line at the first safety stop of ``log`` (nothing without a stop)."""
+    stops = log.stops
+    if stops:
+        e = stops[0]
+        ax.axvline(
+            e["time"],
+            color=color or COLORS.get(log.controller, "k"),
+            ls="--",
+            lw=1.0,
+            label=f"{_label(log.controller)} stop {e['time']:.2f} s ({e['kind']})",
+        )
+
+
 def tracking_figure(logs: Mapping[str, RunLog], lead: str, others: Sequence[str], title: str):
     """Fig 3 / Fig 7: θ, θ_d (and θ_r) of ``lead``; tracking errors θ − θ_r of every controller."""
     base = logs[lead]
@@ -53,6 +69,7 @@ def tracking_figure(logs: Mapping[str, RunLog], lead: str, others: Sequence[str]
         if not np.allclose(base.q_r, base.q_d):
             ax.plot(base.t, np.degrees(base.q_r[:, j]), "k:", lw=1.0, label="θ_r (compliant)")
         ax.plot(base.t, np.degrees(base.q[:, j]), "b-", lw=0.9, label=f"θ ({_label(lead)})")
+        _mark_stop(ax, base, "b")
         ax.set_title(joint)
         ax.set_ylabel("angle [deg]")
         ax = axes[1, j]
@@ -66,6 +83,7 @@ def tracking_figure(logs: Mapping[str, RunLog], lead: str, others: Sequence[str]
                     color=COLORS.get(name),
                     label=_label(name),
                 )
+                _mark_stop(ax, log)
         ax.set_ylabel("θ − θ_r [deg]")
         ax.set_xlabel("time [s]")
     axes[0, 0].legend(fontsize=7, loc="upper right")
@@ -87,6 +105,8 @@ def observer_figure(log: RunLog, title: str):
         axes[1, j].plot(log.t, log.z2[:, j], "c--", lw=0.8, label="ẑ2")
         axes[1, j].set_ylabel("velocity [rad/s]")
         axes[2, j].plot(log.t, log.z3[:, j], "m-", lw=0.8, label="ẑ3 (ψ estimate)")
+        for row in range(3):
+            _mark_stop(axes[row, j], log)
         axes[2, j].set_ylabel("ψ [rad/s²]")
         axes[2, j].set_xlabel("time [s]")
     for row in range(3):
@@ -110,6 +130,7 @@ def torque_figure(log: RunLog, title: str):
         )
         for sign in (-1, 1):
             ax.axhline(sign * log.effort_limit[j], color="k", ls="--", lw=0.8)
+        _mark_stop(ax, log)
         ax.set_title(joint)
         ax.set_ylabel("torque [N·m]")
         ax.set_xlabel("time [s]")
@@ -135,6 +156,7 @@ def interaction_figure(logs: Mapping[str, RunLog], pairs: Sequence[tuple[str, st
                     color=COLORS.get(name),
                     label=_label(name),
                 )
+                _mark_stop(ax, logs[name])
             ax.set_title(joint)
             ax.set_ylabel("τ_e [N·m]")
             ax.set_xlabel("time [s]")
@@ -156,12 +178,20 @@ def markdown_table(
     key: str,
     controllers: Sequence[str],
     caption: str,
+    marks: Mapping[str, str] | None = None,
 ) -> str:
-    """A Markdown table of one per-joint metric for the given controllers."""
+    """A Markdown table of one per-joint metric for the given controllers.
+
+    ``marks`` adds a suffix to a controller's name (e.g. ``" †"`` for a run the safety
+    supervisor stopped, explained under the table by the caller).
+    """
+    marks = marks or {}
     head = "| controller | " + " | ".join(joint_names) + " |"
     rule = "|---|" + "---:|" * len(joint_names)
     rows = [
-        f"| {name.upper()} | " + " | ".join(f"{v:.3f}" for v in metrics[name][key]) + " |"
+        f"| {name.upper()}{marks.get(name, '')} | "
+        + " | ".join(f"{v:.3f}" for v in metrics[name][key])
+        + " |"
         for name in controllers
         if name in metrics
     ]

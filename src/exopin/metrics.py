@@ -29,10 +29,14 @@ for pure ones.
 Two further groups, kept out of :data:`METRIC_KEYS` so that the comparison table and the studies
 keep their columns: :func:`safety_metrics` (safety stops, the torque rate of the first second)
 and :func:`effort_metrics` (the patient's work and power, the fraction of the gait the robot
-assists or resists).
+assists or resists). After a safety stop the supervisor's stop mode drives the leg, so the
+measures above then describe partly the stop mode: :func:`stop_metrics` gives the stop and the
+same measures over the ticks before it (the controller's own torque).
 """
 
 from __future__ import annotations
+
+from dataclasses import fields, replace
 
 import numpy as np
 
@@ -160,3 +164,41 @@ def effort_metrics(log: RunLog, power_deadband_w: float = 0.01) -> dict[str, lis
         "robot_resist_fraction": np.mean(p_r < -power_deadband_w, axis=0),
     }
     return {key: [float(x) for x in out[key]] for key in EFFORT_KEYS}
+
+
+#: The keys of :func:`stop_metrics`.
+STOP_KEYS = ("stopped_at_s", "stop_kind", "stop_joint", "metrics_before_stop")
+
+
+def truncated(log: RunLog, stop: int) -> RunLog:
+    """The log of the ticks ``[0, stop)`` (every signal on the grid cut, the events kept)."""
+    k = len(log.t)
+    cut = {
+        f.name: getattr(log, f.name)[:stop]
+        for f in fields(log)
+        if isinstance(getattr(log, f.name), np.ndarray) and getattr(log, f.name).shape[:1] == (k,)
+    }
+    extra = {key: v[:stop] for key, v in log.extra.items() if v.shape[:1] == (k,)}
+    return replace(log, extra=extra, **cut)
+
+
+def stop_metrics(log: RunLog) -> dict[str, object]:
+    """The first safety stop of a run and the measures of the controller before it.
+
+    Keys: ``stopped_at_s`` [s], ``stop_kind`` and ``stop_joint`` of the first event that stopped
+    the robot (None without a stop) and ``metrics_before_stop``: :func:`compute_metrics` over the
+    ticks t < t_stop, the last ones with the controller's torque (steady: after the first cycle,
+    or all of them when the stop comes within it); None without a stop or with fewer than two
+    ticks before it.
+    """
+    stops = log.stops
+    if not stops:
+        return dict.fromkeys(STOP_KEYS)
+    first = stops[0]
+    before = int(np.searchsorted(log.t, float(first["time"]), side="left"))
+    return {
+        "stopped_at_s": float(first["time"]),
+        "stop_kind": first["kind"],
+        "stop_joint": first["joint"],
+        "metrics_before_stop": compute_metrics(truncated(log, before)) if before >= 2 else None,
+    }
