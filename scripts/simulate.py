@@ -66,7 +66,13 @@ def main(argv=None) -> int:
     from tqdm import tqdm
 
     from exopin.config import load_config
-    from exopin.experiment import format_table, submit_comparison, worker_pool, write_outputs
+    from exopin.experiment import (
+        format_table,
+        stop_lines,
+        submit_comparison,
+        worker_pool,
+        write_outputs,
+    )
     from exopin.scenario import parse_controllers
 
     names = parse_controllers(args.controller)
@@ -81,6 +87,9 @@ def main(argv=None) -> int:
             "patient.model": args.patient,
         },
     )
+    from exopin.roles import print_assignments
+
+    print_assignments(config)  # one line per joint: column, sign, schedule and why
     draw = args.viz or args.record
     if draw:  # refuse a bad request before the runs, not after
         from exopin import viz
@@ -99,6 +108,8 @@ def main(argv=None) -> int:
             )
         for warning in comparison.scenario["reference_demand"]["warnings"]:
             print(f"warning: {warning}", file=sys.stderr)
+        for line in stop_lines(comparison):  # every safety stop, and what it does to the metrics
+            print(line, file=sys.stderr)
         write_outputs(comparison, args.out, plots=not args.no_plots, pool=pool)
     print(format_table(comparison))
     print(f"wrote {args.out}/metrics.json and the logs in {time.perf_counter() - start:.1f} s")

@@ -30,7 +30,7 @@ from exopin.controllers import (
 )
 from exopin.controllers.smc import UNCERTAINTY_BOUND
 from exopin.errors import ConfigError, ImpedanceError
-from exopin.observer import nominal_b0
+from exopin.reference import load_reference
 
 URDF = Path(__file__).resolve().parents[1] / "urdf" / "exo_leg_3dof.urdf"
 OMEGA = 2 * math.pi / 1.1  # a gait-like fundamental [rad/s]
@@ -480,7 +480,17 @@ def test_impedance_inputs_are_checked():
 
 def test_default_gains_follow_the_stated_rule(leg):
     omega_c = 25.0
-    inertia = 1.0 / nominal_b0(leg)
+    # M̄_j: the cycle mean of 1/(M⁻¹)_jj along the natural gait, computed here with CRBA and a
+    # dense inverse (exopin.scales uses Pinocchio's computeMinverse: an independent path)
+    reference = load_reference("natural", ("hip_abduction", "hip_flexion", "knee_flexion"))
+    q = reference.evaluate(np.arange(100) / 100 * reference.period)[0]
+    data = leg.createData()
+    diag = []
+    for qk in q:
+        m = pin.crba(leg, data, qk)
+        m = np.triu(m) + np.triu(m, 1).T
+        diag.append(np.diag(np.linalg.inv(m)))
+    inertia = np.mean(1.0 / np.array(diag), axis=0)
     rule = ASMCGains.from_bandwidth(omega_c, inertia)
     default = ASMCGains()
     np.testing.assert_allclose(default.Gamma, rule.Gamma, rtol=1e-3)

@@ -153,4 +153,6 @@ def test_asmc_anti_windup_keeps_the_4dof_leg_out_of_saturation(tmp_path, anti_wi
     if anti_windup:
         assert saturated < 0.1 and error < 1.0, (saturated, error)
     else:
-        assert saturated > 0.2 and error > 1.0, (saturated, error)
+        # winds up: at the limit until the supervisor stops it (0.2 s at the limit within its
+        # 0.5 s window, about 13 % of the 1.5 s run), and far off the reference
+        assert saturated > 0.1 and error > 1.0, (saturated, error)

@@ -13,6 +13,7 @@ from exopin.controllers import ASMCGains, ASTSMGains, CTCGains, SMCGains
 from exopin.errors import ConfigError
 from exopin.metrics import METRIC_KEYS
 from exopin.scenario import build_robot, gains_for
+from exopin.scenario.gains import ABSOLUTE_KEYS
 from exopin.study import Objective, RunResult
 from exopin.tuning import (
     RULE_GAINS,
@@ -39,7 +40,7 @@ def _as_gains(name, table, robot):
     return gains_for(name, config, robot)
 
 
-def _assert_same_gains(a, b):
+def _assert_same_gains(a, b, rtol=1e-12):
     for f in dataclasses.fields(a):
         if not f.init:
             continue
@@ -47,13 +48,14 @@ def _assert_same_gains(a, b):
         if isinstance(y, str) or y is None:
             assert x == y, f.name
         else:
-            np.testing.assert_allclose(np.asarray(x, float), np.asarray(y, float), rtol=1e-12)
+            np.testing.assert_allclose(np.asarray(x, float), np.asarray(y, float), rtol=rtol)
 
 
 @pytest.mark.parametrize("name", sorted(CLASSES))
 def test_rule_is_the_gains_classes_defaults(name, robot):
-    """The multipliers scale the documented ω_c rule, not whatever the config ships."""
-    _assert_same_gains(_as_gains(name, RULE_GAINS[name], robot), CLASSES[name]())
+    """Multipliers of 1 give the documented ω_c rule, not whatever the config ships (the class
+    defaults are the rule on the shipped leg, printed to 5 significant digits: rtol 1e-4)."""
+    _assert_same_gains(_as_gains(name, RULE_GAINS[name], robot), CLASSES[name](), rtol=1e-4)
 
 
 @pytest.mark.parametrize("name", sorted(CLASSES))
@@ -67,18 +69,24 @@ def test_search_space_is_comparable_and_names_real_gains(name):
     assert TUNED_VARIANT[name].removeprefix("imp-") == name
 
 
-def test_gains_table_scales_one_group_and_keeps_joint_ratios():
+def test_gains_table_holds_the_rounded_multipliers_of_each_group():
     table = gains_table("asmc", {"Gamma": 2.0, "rho": 0.5})
-    rule = RULE_GAINS["asmc"]
-    for joint, value in rule["Gamma"].items():
-        assert table["Gamma"][joint] == pytest.approx(2.0 * value, rel=1e-6)
-    assert table["rho"] == [150.0, 150.0, 150.0]
-    assert (table["lambda1"], table["phi"], table["q"]) == (rule["lambda1"], rule["phi"], 0.5)
-    assert gains_table("astsm", {"alpha": 4.0})["alpha_min"]["knee_flexion"] == 24.24
-    assert gains_table("ctc", {}) == RULE_GAINS["ctc"]
-    assert gains_table("ctc", {"Kp": 1.23456})["Kp"] == 768.75  # 625 × 1.23: 3 digits
+    assert table == {"Gamma": 2.0, "lambda1": 1.0, "lambda2": 1.0, "rho": 0.5, "phi": 1.0}
+    assert gains_table("astsm", {"alpha": 4.0})["alpha_min"] == 4.0  # both keys of the group
+    assert gains_table("ctc", {}) == RULE_GAINS["ctc"] == {"Kp": 1.0, "Kv": 1.0}
+    assert gains_table("ctc", {"Kp": 1.23456})["Kp"] == 1.23  # 3 significant digits
     with pytest.raises(ConfigError, match="unknown inner controller"):
         gains_table("pid", {})
+
+
+def test_multipliers_scale_the_rule_and_keep_joint_ratios(robot):
+    rule = _as_gains("asmc", RULE_GAINS["asmc"], robot)
+    doubled = _as_gains("asmc", gains_table("asmc", {"Gamma": 2.0, "rho": 0.5}), robot)
+    np.testing.assert_allclose(np.divide(doubled.Gamma, rule.Gamma), 2.0, rtol=1e-15)
+    np.testing.assert_allclose(np.divide(doubled.rho, rule.rho), 0.5, rtol=1e-15)
+    assert (doubled.lambda1, doubled.phi) == (rule.lambda1, rule.phi)
+    ctc = _as_gains("ctc", gains_table("ctc", {"Kp": 1.23456}), robot)
+    assert ctc.Kp == pytest.approx(625.0 * 1.23, rel=1e-15)
 
 
 def _result(error, tau_e, tau, tv, saturation=0.0, diverged=False):
@@ -140,29 +148,18 @@ def test_tuned_config_is_read_by_the_simulator(tiny_tuning, tmp_path, robot):
     path = tmp_path / "tuned.toml"
     path.write_text(tuned_config_text([t], settings, Objective()))
     gains = gains_for("ctc", load_config(path), robot)
-    assert (gains.Kp, gains.Kv) == (t.gains["Kp"], t.gains["Kv"])
+    # the file holds multipliers of the rule K_p = ω_c², K_v = 2ω_c (ω_c = 25 rad/s)
+    assert (gains.Kp, gains.Kv) == (625.0 * t.gains["Kp"], 50.0 * t.gains["Kv"])
 
 
 def test_shipped_tuned_gains_are_the_rule_scaled_within_the_space(robot):
-    """Each shipped table is exactly the rule times one in-range multiplier per group."""
+    """Each shipped table is one in-range multiplier per group (plus ASMC's scale-free keys)."""
     shipped = tomllib.loads(TUNED_FILE.read_text())["controllers"]
     assert set(shipped) == set(SEARCH_SPACES)
     for name, table in shipped.items():
-        multipliers = {}
+        multipliers = {group.name: table[group.keys[0]] for group in SEARCH_SPACES[name]}
         for group in SEARCH_SPACES[name]:
-            key = group.keys[0]
-            rule = RULE_GAINS[name][key]
-            first = (
-                next(iter(table[key].values()))
-                if isinstance(rule, dict)
-                else (table[key][0] if isinstance(rule, list) else table[key])
-            )
-            base = (
-                next(iter(rule.values()))
-                if isinstance(rule, dict)
-                else (rule[0] if isinstance(rule, list) else rule)
-            )
-            multipliers[group.name] = float(f"{first / base:.3g}")
             assert group.low <= multipliers[group.name] <= group.high
-        assert table == gains_table(name, multipliers)
+        absolute = {k: v for k, v in table.items() if k in ABSOLUTE_KEYS[name]}
+        assert table == {**absolute, **gains_table(name, multipliers)}
         _as_gains(name, table, robot)  # valid gains

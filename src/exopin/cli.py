@@ -87,3 +87,26 @@ def write_text_atomic(path: str | os.PathLike[str], text: str) -> None:
     """Write ``text`` to ``path`` atomically (UTF-8)."""
     with atomic_path(path) as tmp:
         tmp.write_text(text, encoding="utf-8")
+
+
+def check_output_dir(path: str | os.PathLike[str]) -> Path:
+    """Create output folder ``path`` if needed and check it can be written, before any work.
+
+    Raises:
+        OutputError: ``path`` is a file, or sits under one, or cannot be written.
+    """
+    from exopin.errors import OutputError
+
+    target = Path(path)
+    if target.exists() and not target.is_dir():
+        raise OutputError(f"output directory {str(target)!r} is a file; give a folder")
+    try:
+        target.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=target, prefix=".write-check."):
+            pass
+    except OSError as exc:
+        raise OutputError(
+            f"output directory {str(target)!r} cannot be written ({exc.strerror or exc}); "
+            "choose another --out"
+        ) from exc
+    return target

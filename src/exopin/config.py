@@ -16,11 +16,18 @@ joints have other names.
 Loading merges the file over the shipped defaults (``load_config``), then checks every key and
 type; an unknown key or a value of the wrong type raises
 :class:`~exopin.errors.ConfigError`, with the dotted key path and what is expected.
+
+Paths in a configuration (``robot.urdf``, ``scenario.trajectory``: see :data:`PATH_KEYS`) are
+relative to the folder of the file that sets them, whatever the working directory; a command-line
+value is relative to the working directory. ``load_config`` makes them absolute as it reads each
+file. A value that is a name (an example-robot-data model such as ``"human"``, a named reference
+such as ``"natural"``) stays a name.
 """
 
 from __future__ import annotations
 
 import copy
+import os
 import tomllib
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -32,6 +39,8 @@ from exopin.errors import ConfigError
 
 #: The shipped default configuration.
 DEFAULT_CONFIG = Path(__file__).resolve().parent / "configs" / "default.toml"
+#: The paper's control law (ASMC without anti-windup), merged first by scripts/reproduce_paper.py.
+PAPER_LAW_CONFIG = DEFAULT_CONFIG.parent / "paper_law.toml"
 
 # The schema: section -> key -> expected kind. Kinds: "float", "int", "str", "bool",
 # "joints" (per-joint floats), "str|null", "float|joints" (alias of joints), "list[str]", "table".
@@ -48,6 +57,7 @@ SCHEMA: dict[str, dict[str, str]] = {
         "initial_offset_deg": "joints",
         "divergence_limit_rad": "float",
         "ideal_sensing": "bool",
+        "scale_to_robot": "bool",
     },
     "robot": {
         "urdf": "str",
@@ -92,6 +102,9 @@ SCHEMA: dict[str, dict[str, str]] = {
         "interaction_limit": "joints",
         "interaction_time": "float",
         "saturation_time": "float",
+        "saturation_window": "float",
+        "chattering_limit": "float",
+        "chattering_window": "float",
         "stop_mode": "str",
         "ramp_time": "float",
         "damping": "joints",
@@ -115,11 +128,76 @@ SCHEMA: dict[str, dict[str, str]] = {
 }
 
 
+def _is_robot_path(value: str, base: Path) -> bool:
+    """Whether a ``robot.urdf`` value is a file (else an example-robot-data model name)."""
+    return (
+        Path(value).suffix.lower() == ".urdf"
+        or any(sep in value for sep in ("/", "\\"))
+        or (base / value).is_file()
+    )
+
+
+def _is_trajectory_path(value: str, base: Path) -> bool:
+    """Whether a ``scenario.trajectory`` value is a file (else a named reference)."""
+    key = value.strip().lower()
+    if key in ("natural", "second") or key.startswith(("schwartz:", "opensim:")):
+        return False
+    return (
+        Path(value).suffix.lower() in (".csv", ".mot", ".sto")
+        or any(sep in value for sep in ("/", "\\"))
+        or (base / value).is_file()
+    )
+
+
+#: The keys whose value may be a file path, by (table, key), each with the test that tells a path
+#: from a name. :func:`load_config` makes such paths absolute, relative to the file that set them.
+PATH_KEYS: dict[tuple[str, str], Any] = {
+    ("robot", "urdf"): _is_robot_path,
+    ("scenario", "trajectory"): _is_trajectory_path,
+}
+
+
+def resolve_config_path(value: str, base: Path) -> str:
+    """The absolute form of a path given relative to ``base`` (a config file's folder, or cwd).
+
+    A path that is not under ``base`` but is under the exopin checkout is taken from there: the
+    configurations shipped in ``configs/`` name the shipped URDFs as ``urdf/...``, relative to the
+    checkout. A path found nowhere is returned relative to ``base``, so that the error names the
+    place where it was looked for.
+
+    Args:
+        value: the path as written.
+        base: the folder it is relative to.
+
+    Returns:
+        An absolute path, as a string.
+    """
+    path = Path(value).expanduser()
+    if path.is_absolute():
+        return str(path)
+    candidates = [base / path, Path(__file__).resolve().parents[2] / path]
+    found = next((c for c in candidates if c.exists()), candidates[0])
+    return os.path.normpath(found.absolute())
+
+
+def _resolve_paths(table: dict[str, Any], base: Path) -> dict[str, Any]:
+    """Make the path-valued keys of a configuration read from ``base`` absolute (in place)."""
+    for (section, key), is_path in PATH_KEYS.items():
+        value = table.get(section, {}).get(key) if isinstance(table.get(section), dict) else None
+        if isinstance(value, str) and value and is_path(value, base):
+            table[section][key] = resolve_config_path(value, base)
+    return table
+
+
 def load_config(
     path: str | Path | Sequence[str | Path] | None = None,
     overrides: Mapping[str, Any] | None = None,
 ):
     """Read the shipped defaults, merge user files and dotted overrides over them, and validate.
+
+    Every path-valued key (:data:`PATH_KEYS`) is made absolute as its file is read: relative to
+    that file's folder (the shipped defaults: to the package's, then the checkout's), and for
+    ``overrides`` relative to the working directory.
 
     Args:
         path: a TOML file, or several merged in order (a later file wins key by key: a robot
@@ -129,17 +207,22 @@ def load_config(
     Returns:
         The merged configuration as nested dicts.
     """
-    config = _read_toml(DEFAULT_CONFIG)
+    config = _resolve_paths(_read_toml(DEFAULT_CONFIG), DEFAULT_CONFIG.parent)
     paths = [] if path is None else [path] if isinstance(path, str | Path) else list(path)
     for one in paths:
         user = _read_toml(Path(one))
         _check_keys(user)
+        user = _resolve_paths(user, Path(one).resolve().parent)
         config = _merge(config, user)
+    given: dict[str, Any] = {}
     for dotted, value in (overrides or {}).items():
         if value is None:
             continue
         section, _, key = dotted.partition(".")
-        config.setdefault(section, {})[key] = value
+        given.setdefault(section, {})[key] = value
+    _resolve_paths(given, Path.cwd())
+    for section, table in given.items():
+        config.setdefault(section, {}).update(table)
     _check_keys(config)
     _check_types(config)
     return config
@@ -220,13 +303,16 @@ def _check_value(name: str, value: Any, kind: str) -> None:
         raise ConfigError(f"{name} = {value!r} has the wrong type; expected {expected}")
 
 
-def match_joint(keys: Sequence[str], joint: str) -> str | None:
+def match_joint(keys: Sequence[str], joint: str, alias: str | None = None) -> str | None:
     """The key of a per-joint table that applies to ``joint``: the rule of :func:`per_joint`."""
-    if joint in keys:
-        return joint
-    parts = [k for k in keys if k != "default" and k.lower() in joint.lower()]
-    if parts:
-        return max(parts, key=len)
+    for label in (joint, alias):
+        if not label:
+            continue
+        if label in keys:
+            return label
+        parts = [k for k in keys if k != "default" and k.lower() in label.lower()]
+        if parts:
+            return max(parts, key=len)
     return "default" if "default" in keys else None
 
 
@@ -234,6 +320,7 @@ def per_joint(
     value: float | Sequence[float] | Mapping[str, float],
     joint_names: Sequence[str],
     name: str,
+    aliases: Sequence[str | None] | None = None,
 ) -> np.ndarray:
     """Expand a per-joint configuration value to an array in joint order.
 
@@ -241,17 +328,28 @@ def per_joint(
         value: a number (every joint), a list in joint order, or a table whose keys are joint
             names or parts of joint names. For each joint the most specific key applies: its exact
             name, else the longest key contained in its name (``knee`` covers ``knee_flexion``
-            and ``left_knee_Z``), else ``default``. Keys that match no joint of this robot are
-            allowed (a table can serve several robots); a joint that no key covers is an error.
-        joint_names: the robot's active joints.
+            and ``left_knee_Z``), else the same two rules on its alias (its clinical role, such
+            as ``hip_flexion`` for a joint named ``HipPitch``), else ``default``. Keys that match
+            no joint of this robot are allowed (a table can serve several robots); a joint that
+            no key covers is an error.
+            A list follows the order in which ``[robot] joints`` names the joints when the
+            robot's ``joint_names`` carry it (:class:`exopin.robot.JointNames`), else the model
+            order; it is permuted into model order here.
+        joint_names: the robot's active joints in model order (``Robot.joint_names``).
         name: the dotted key, for messages.
+        aliases: a second name per joint (its role, :func:`exopin.roles.joint_aliases`), or None.
+
+    Returns:
+        The values in model order, shape (n,).
     """
     n = len(joint_names)
+    listed = tuple(getattr(joint_names, "listed", joint_names))
     if _is_number(value):
         return np.full(n, float(value))
     if isinstance(value, Mapping):
         keys = list(value)
-        chosen = [match_joint(keys, j) for j in joint_names]
+        alias = list(aliases) if aliases is not None else [None] * n
+        chosen = [match_joint(keys, j, a) for j, a in zip(joint_names, alias, strict=True)]
         missing = [j for j, k in zip(joint_names, chosen, strict=True) if k is None]
         if missing:
             raise ConfigError(
@@ -261,10 +359,13 @@ def per_joint(
         return np.array([float(value[k]) for k in chosen])
     values = np.asarray(value, dtype=float)
     if values.shape != (n,):
+        order = "in the order of [robot] joints" if listed != tuple(joint_names) else "in order"
         raise ConfigError(
-            f"{name} has {values.size} values but the robot has {n} joints "
-            f"({', '.join(joint_names)}); give one per joint or a table by joint name"
+            f"{name} has {values.size} values but the robot has {n} joints; give one per joint "
+            f"{order} ({', '.join(listed)}) or a table by joint name"
         )
+    if listed != tuple(joint_names):
+        values = values[[listed.index(j) for j in joint_names]]
     return values
 
 

@@ -61,6 +61,10 @@ class UncertifiedImpedance(ImpedanceError):
     """An impedance profile whose stability certificate fails (at the period it is used with)."""
 
 
+class OutputError(ExopinError, OSError):
+    """An output path that cannot be written (a file where a folder is wanted, no permission)."""
+
+
 class SolverError(ExopinError, RuntimeError):
     """A numerical solver that failed or is not available."""
 

@@ -4,10 +4,11 @@ The paper's baselines were "tuned to optimize their performance" by hand (METHOD
 one procedure and one budget). Here every inner controller gets exactly the same treatment:
 
 - **What is tuned**: 2–4 scalar multipliers per controller, each scaling one group of gains of
-  the common ω_c = 25 rad/s rule (:data:`RULE_GAINS`, the gains classes' documented defaults),
-  log-uniform in [×0.25, ×4] (:data:`SEARCH_SPACES`). Per-joint gains keep their ratios. Only
-  inner-loop gains: the impedance stays the certified design, since tuning it against tracking
-  error would simply stiffen it.
+  the common ω_c = 25 rad/s rule evaluated with each joint's own scales (:data:`RULE_GAINS`,
+  :mod:`exopin.scenario.gains`), log-uniform in [×0.25, ×4] (:data:`SEARCH_SPACES`); the
+  multipliers are what the tuned configuration stores, so they carry over to a robot of another
+  size. Only inner-loop gains: the impedance stays the certified design, since tuning it against
+  tracking error would simply stiffen it.
 - **On which variant**: the impedance variant (IMP-ASMC, IMP-SMC, IMP-CTC; ASTSM, which runs
   inside the fixed impedance): the paper's claims are about the impedance controllers, and inside
   the impedance loop the inner controller tracks θ_r, whose derivatives carry the patient's
@@ -23,8 +24,8 @@ one procedure and one budget). Here every inner controller gets exactly the same
 - **Held-out evaluation**: the rule and the tuned gains on other samples (stream ``"test"``),
   with full-length runs.
 
-Multipliers are rounded to 3 significant digits and gains to 6 before a trial is simulated, so the
-gains written to the tuned configuration are exactly those that were evaluated.
+Multipliers are rounded to 3 significant digits before a trial is simulated, so the multipliers
+written to the tuned configuration are exactly those that were evaluated.
 """
 
 from __future__ import annotations
@@ -37,50 +38,17 @@ from typing import Any
 
 from exopin.config import require
 from exopin.errors import ConfigError
+from exopin.scenario.gains import ABSOLUTE_KEYS
 from exopin.study.executor import Backend, InlineBackend
 from exopin.study.objective import Objective
 from exopin.study.runs import RunResult, evaluate_run
 from exopin.study.sampling import Sample, draw_samples
 from exopin.study.study import impedance_tables, run_specs, validate
 
-_LEG = ("hip_abduction", "hip_flexion", "knee_flexion")
-
-
-def _joints(values: Sequence[float], default: float | None) -> dict[str, float]:
-    table = dict(zip(_LEG, values, strict=True))
-    return table if default is None else {**table, "default": default}
-
-
-#: The rule the multipliers scale: the gains classes' defaults (ω_c = 25 rad/s, see each class in
-#: exopin.controllers), by joint name for the shipped leg, with a ``default`` entry for others
-#: except ASMC's Γ, whose rule Γ_j = 4 ω_c M̄_j comes from each robot's own inertia
-#: (:func:`exopin.scenario.asmc_gamma`): a joint the table does not name keeps that rule.
-RULE_GAINS: dict[str, dict[str, Any]] = {
-    "asmc": {
-        "Gamma": _joints((540.83, 113.14, 10.498), None),
-        "lambda1": 42.05,
-        "lambda2": 33.03,
-        "q": 0.5,
-        "omega_hat0": [1.0, 1.0, 1.0],
-        "gamma": [1.0, 1.0, 1.0],
-        "rho": [300.0, 300.0, 300.0],
-        "sgn": "tanh",
-        "phi": 0.5,
-    },
-    "smc": {"Lambda_s": 25.0, "K": _joints((20.0, 50.0, 30.0), 30.0)},
-    "ctc": {"Kp": 625.0, "Kv": 50.0},
-    "astsm": {
-        "Lambda": 25.0,
-        "alpha0": _joints((6.894, 23.83, 60.6), 20.0),
-        "alpha_min": _joints((0.6894, 2.383, 6.06), 2.0),
-        "epsilon": _joints((1.685, 5.826, 14.81), 5.0),
-        "lam": 1.0,
-        "omega1": 20.0,
-        "gamma1": 2.0,
-        "mu": 0.05,
-        "eta": 5.0,
-    },
-}
+#: The rule the multipliers scale, as a ``[controllers.<name>]`` table: every multiplier 1, i.e.
+#: each controller's ω_c = 25 rad/s rule evaluated with each joint's own scales
+#: (:mod:`exopin.scenario.gains`; ``configs/rule_gains.toml``).
+RULE_GAINS: dict[str, dict[str, Any]] = {}
 
 
 @dataclass(frozen=True)
@@ -111,6 +79,10 @@ SEARCH_SPACES: dict[str, tuple[GainGroup, ...]] = {
     ),
 }
 
+RULE_GAINS.update(
+    {name: {key: 1.0 for g in space for key in g.keys} for name, space in SEARCH_SPACES.items()}
+)
+
 #: The variant each inner controller is tuned on (see the module docstring).
 TUNED_VARIANT = {"asmc": "imp-asmc", "smc": "imp-smc", "ctc": "imp-ctc", "astsm": "astsm"}
 
@@ -120,21 +92,18 @@ def _round(x: float, digits: int) -> float:
 
 
 def gains_table(name: str, multipliers: Mapping[str, float]) -> dict[str, Any]:
-    """The ``[controllers.<name>]`` table of the rule scaled by ``multipliers`` (by group name)."""
+    """The ``[controllers.<name>]`` table of ``multipliers`` (by group name; 1 for the rule).
+
+    Each group's multiplier, rounded to 3 significant digits, is written to every key of the
+    group: the table's values are the multipliers themselves (:mod:`exopin.scenario.gains`).
+    """
     if name not in SEARCH_SPACES:
         raise ConfigError(f"unknown inner controller {name!r}; choose from asmc, smc, ctc, astsm")
-    table = copy.deepcopy(RULE_GAINS[name])
-    for group in SEARCH_SPACES[name]:
-        m = _round(float(multipliers.get(group.name, 1.0)), 3)
-        for key in group.keys:
-            value = table[key]
-            if isinstance(value, dict):
-                table[key] = {k: _round(v * m, 6) for k, v in value.items()}
-            elif isinstance(value, list):
-                table[key] = [_round(v * m, 6) for v in value]
-            else:
-                table[key] = _round(value * m, 6)
-    return table
+    return {
+        key: _round(float(multipliers.get(group.name, 1.0)), 3)
+        for group in SEARCH_SPACES[name]
+        for key in group.keys
+    }
 
 
 @dataclass(frozen=True)
@@ -208,7 +177,17 @@ class _Evaluator:
 
     def results(self, gains: Mapping[str, Any]) -> list[RunResult]:
         cfg = copy.deepcopy(self.config)
-        cfg["controllers"] = {**cfg.get("controllers", {}), self.name: copy.deepcopy(gains)}
+        # the tuned multipliers replace the table; its scale-free keys (ASMC's q, sgn,
+        # anti_windup) stay as configured
+        kept = {
+            k: v
+            for k, v in cfg.get("controllers", {}).get(self.name, {}).items()
+            if k in ABSOLUTE_KEYS[self.name]
+        }
+        cfg["controllers"] = {
+            **cfg.get("controllers", {}),
+            self.name: {**kept, **copy.deepcopy(gains)},
+        }
         specs = run_specs(
             cfg, self.samples, [self.variant], self.settings.trajectories, self.tables
         )
@@ -271,7 +250,14 @@ def tune_controller(
         if progress:
             progress(name, i + 1, min(h["cost"] for h in history))
     best = min(history, key=lambda h: (h["cost"], h["trial"]))
-    rule, tuned = gains_table(name, {}), gains_table(name, best["multipliers"])
+    # the scale-free keys of the configured table (ASMC's q, sgn, anti_windup) go with the gains
+    kept = {
+        k: v
+        for k, v in config.get("controllers", {}).get(name, {}).items()
+        if k in ABSOLUTE_KEYS[name]
+    }
+    rule = gains_table(name, {})
+    tuned = {**kept, **gains_table(name, best["multipliers"])}
     test_rule = objective.summary(test_eval.results(rule))
     test_tuned = objective.summary(test_eval.results(tuned))
     return ControllerTuning(

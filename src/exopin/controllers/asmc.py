@@ -69,11 +69,10 @@ class ASMCGains:
     - the error dynamics on Ṡ = 0, ë = −λ1‖e‖^(p−1) e − λ2‖ė‖^(q−1) ė, match the critically
       damped ë = −ω_c² e − 2ω_c ė at the error scale e* = 1° (ė* = ω_c e*):
       λ1 = ω_c² e*^(1−p) = 42.05, λ2 = 2ω_c (ω_c e*)^(1−q) = 33.03;
-    - the sliding variable is made 4× faster than that: Γ_j = 4 ω_c M̄_j with M̄_j = 1/(M̂⁻¹)_jj
-      the effective inertia of joint j (1/b0 of the observer,
-      :func:`exopin.observer.nominal_b0`) of the nominal model at the neutral pose:
-      (5.408, 1.131, 0.1050) kg·m². This prior knowledge sets a *gain scale* only; the control
-      law itself has no model in it;
+    - the sliding variable is made 4× faster than that: Γ_j = 4 ω_c M̄_j with M̄_j the effective
+      inertia of joint j, the cycle mean of 1/(M̂⁻¹)_jj of the nominal model along the natural
+      gait (:mod:`exopin.scales`): (4.805, 1.501, 0.1487) kg·m². This prior knowledge sets a
+      *gain scale* only; the control law itself has no model in it;
     - Ω̂_i(0) = 1, γ_i = 1 /s (a 1 s memory), ρ_i = 300 and a tanh of width φ = 0.5 rad/s: the
       adaptive term settles at Λ ≈ 300‖S‖ and adds up to Λ/φ of gain inside the layer. With
       ρ_i = 1 (the printed eq 17) Λ stays below ~1 N·m and does nothing measurable; ρ = 300 was
@@ -94,9 +93,13 @@ class ASMCGains:
         phi: width φ of the smoothed sgn [rad/s] (unused with ``"exact"``).
         anti_windup: freeze the sliding integral and the adaptation while the applied torque
             differs from the command (see the module docstring); False: the paper's law.
+        Lambda_scale: κ_j, a per-joint factor of the switching term, τ_j = −[Γ_j S_j +
+            κ_j Λ sgn(S_j)]; 1 (every joint): the paper's eq 15. exopin's scenarios set
+            κ_j = min(1, M̄_j/M̄_knee of the adult leg) (:mod:`exopin.scales`) so that a light
+            joint is not switched harder per unit inertia than the joints the gains were tuned on.
     """
 
-    Gamma: object = (540.83, 113.14, 10.498)
+    Gamma: object = (480.45, 150.09, 14.873)
     lambda1: float = 42.05
     lambda2: float = 33.03
     q: float = 0.5
@@ -107,6 +110,7 @@ class ASMCGains:
     sgn: str = "tanh"
     phi: float = 0.5
     anti_windup: bool = False
+    Lambda_scale: object = 1.0
     _p: float = field(init=False, repr=False)
 
     def __post_init__(self):
@@ -145,9 +149,9 @@ class ASMCGains:
 
         Args:
             omega_c: closed-loop bandwidth ω_c [rad/s].
-            inertia: effective joint inertias M̄_j = 1/(M̂⁻¹)_jj [kg·m²] (a gain scale only).
+            inertia: effective joint inertias M̄_j [kg·m²] (a gain scale only; exopin.scales).
             error_scale: e* [rad], where the fractional powers are matched to ω_c.
-            sliding_factor: Γ_j = sliding_factor · ω_c · M̂_jj.
+            sliding_factor: Γ_j = sliding_factor · ω_c · M̄_j.
             **overrides: any other field.
         """
         q = float(overrides.get("q", 0.5))
@@ -192,6 +196,8 @@ class ASMC(Controller):
         self._gamma = joint_array(g.gamma, 3, "ASMC gamma")
         self._rho = joint_array(g.rho, 3, "ASMC rho")
         self._inv_phi = np.full(n, 1.0 / float(g.phi))
+        kappa = joint_array(g.Lambda_scale, n, "ASMC Lambda_scale")
+        self._kappa = None if np.all(kappa == 1.0) else kappa
         self._sgn = g.sgn
         self.S = np.zeros(n)
         self._w = list(self._omega_hat0)
@@ -257,6 +263,8 @@ class ASMC(Controller):
         else:
             np.sign(S, out=tmp)
         tmp *= lam
+        if self._kappa is not None:
+            tmp *= self._kappa
         np.multiply(self._neg_Gamma, S, out=tau)
         tau -= tmp  # eq 15
         # Advance the sliding integral (eq 9), forward Euler; u/‖u‖ := 0 at u = 0.

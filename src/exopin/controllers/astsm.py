@@ -55,8 +55,9 @@ class ASTSMGains:
     super-twisting gains start from Levant's rule for a perturbation of ṡ whose derivative is
     bounded by L, α(0) = 1.5 √L and 2εα(0) = 1.1 L (so β(0) ≈ 1.1 L + 4ε²), with L_j the
     uncertainty bound ρ_j of SMC (:data:`~exopin.controllers.smc.UNCERTAINTY_BOUND`) turned
-    into an acceleration by the effective inertia M̄_j = 1/(M̂⁻¹)_jj and varying at the gait
-    rate ω_g = 2π/1.1 s: L_j = ρ_j ω_g / M̄_j = (21.1, 252, 1632) rad/s³ (see
+    into an acceleration by the effective inertia M̄_j (the cycle mean of 1/(M̂⁻¹)_jj,
+    :mod:`exopin.scales`) and varying at the gait rate ω_g = 2π/1.1 s:
+    L_j = ρ_j ω_g / M̄_j = (23.8, 190, 1152) rad/s³ (see
     :meth:`from_bandwidth`). In a scratch closed loop, L taken with three gait harmonics
     instead (3ω_g) saturated the hip. The adaptation then moves α to what the run needs:
     up at ω1√(γ1/2) = 20 per second while |s| > μ, down below. μ = 0.05 rad/s sits above the
@@ -76,9 +77,9 @@ class ASTSMGains:
     """
 
     Lambda: object = 25.0
-    alpha0: object = (6.894, 23.83, 60.60)
-    alpha_min: object = (0.6894, 2.383, 6.060)
-    epsilon: object = (1.685, 5.826, 14.81)
+    alpha0: object = (7.3143, 20.692, 50.916)
+    alpha_min: object = (0.73143, 2.0692, 5.0916)
+    epsilon: object = (1.7879, 5.0580, 12.446)
     lam: float = 1.0
     omega1: float = 20.0
     gamma1: float = 2.0

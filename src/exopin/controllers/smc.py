@@ -22,7 +22,7 @@ from exopin.controllers.base import Controller, Measurement
 from exopin.errors import ConfigError
 from exopin.validation import joint_array
 
-__all__ = ["SMC", "SMCGains", "UNCERTAINTY_BOUND"]
+__all__ = ["SMC", "SMCGains", "UNCERTAINTY_BOUND", "UNCERTAINTY_BOUND_BY_ROLE"]
 
 #: ρ, the bound [N·m] per joint (hip abduction, hip flexion, knee) on what the nominal model
 #: leaves uncompensated, that exopin's model-based sliding-mode controllers are sized for:
@@ -31,6 +31,21 @@ __all__ = ["SMC", "SMCGains", "UNCERTAINTY_BOUND"]
 #: bound (3, 5, 3 N·m, :mod:`exopin.world`) plus the peak interaction torque that the default
 #: active patient exerts on a rigid controller (about 10, 20, 16 N·m), rounded.
 UNCERTAINTY_BOUND = (20.0, 50.0, 30.0)
+
+#: The same bounds [N·m] by the joint's clinical role, for the reference adult joints of
+#: :mod:`exopin.scales` (a robot's joint gets ρ̄_role × its size ratio s_j:
+#: :func:`exopin.scenario.gains.uncertainty_bound`). Ankle: 20 % of the adult ankle's swing
+#: demand (≈ 2 N·m: 0.4) + the disturbance bound (0.5) + the cuff torque of the default patient
+#: on a rigid controller (≈ 1 N·m), with the same margin as the hip and knee (×1.5): 3 N·m.
+#: Hip rotation: the abduction joint's.
+UNCERTAINTY_BOUND_BY_ROLE = {
+    "hip_abduction": UNCERTAINTY_BOUND[0],
+    "hip_flexion": UNCERTAINTY_BOUND[1],
+    "knee_flexion": UNCERTAINTY_BOUND[2],
+    "ankle_flexion": 3.0,
+    "ankle_inversion": 3.0,
+    "hip_rotation": UNCERTAINTY_BOUND[0],
+}
 
 
 @dataclass(frozen=True)

@@ -10,10 +10,10 @@ its seeding), :mod:`~exopin.scenario.controllers` (controllers and gains by name
 from exopin.scenario.controllers import (
     CONTROLLER_NAMES,
     OMEGA_C,
-    asmc_gamma,
     gains_for,
     make_controller,
     parse_controllers,
+    scales_for,
     uses_impedance,
 )
 from exopin.scenario.impedance import build_impedance, impedance_summary, impedance_table
@@ -23,7 +23,6 @@ from exopin.scenario.world import build_world
 __all__ = [
     "CONTROLLER_NAMES",
     "OMEGA_C",
-    "asmc_gamma",
     "build_impedance",
     "build_reference",
     "build_robot",
@@ -34,5 +33,6 @@ __all__ = [
     "make_controller",
     "parse_controllers",
     "resolve_path",
+    "scales_for",
     "uses_impedance",
 ]

@@ -2,95 +2,76 @@
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-import numpy as np
-
-from exopin.config import per_joint, require
+from exopin.config import require
 from exopin.controllers import (
     ASMC,
     ASTSM,
     CTC,
     SMC,
-    ASMCGains,
-    ASTSMGains,
     Controller,
-    CTCGains,
     FixedImpedance,
     ImpedanceController,
-    SMCGains,
     TabulatedImpedance,
 )
 from exopin.errors import ConfigError
-from exopin.observer import nominal_b0
 from exopin.robot import Robot
+from exopin.scales import JointScales, joint_scales
+from exopin.scenario.gains import OMEGA_C
+from exopin.scenario.gains import gains_for as _gains_for
 
 #: The controllers of the paper, by the names the command line uses.
 CONTROLLER_NAMES = ("imp-asmc", "imp-smc", "imp-ctc", "asmc", "smc", "ctc", "astsm")
 
 
-_INNER = {
-    "asmc": (ASMC, ASMCGains),
-    "smc": (SMC, SMCGains),
-    "ctc": (CTC, CTCGains),
-    "astsm": (ASTSM, ASTSMGains),
-}
+_INNER = {"asmc": ASMC, "smc": SMC, "ctc": CTC, "astsm": ASTSM}
+
+__all__ = [
+    "CONTROLLER_NAMES",
+    "OMEGA_C",
+    "gains_for",
+    "make_controller",
+    "parse_controllers",
+    "scales_for",
+    "uses_impedance",
+]
 
 
-def gains_for(name: str, config: Mapping[str, Any], robot: Robot):
-    """The gains dataclass of inner controller ``name`` from ``[controllers.<name>]``."""
-    cls = _INNER[name][1]
-    table = dict(config.get("controllers", {}).get(name, {}))
-    known = {f.name for f in dataclasses.fields(cls) if f.init}
-    unknown = sorted(set(table) - known)
-    if unknown:
-        raise ConfigError(
-            f"unknown configuration key controllers.{name}.{unknown[0]}; "
-            f"known keys: {', '.join(sorted(known))}"
-        )
-    kwargs = {}
-    for key, value in table.items():
-        if name == "asmc" and key == "Gamma" and isinstance(value, Mapping):
-            value = asmc_gamma(robot, value)
-        elif isinstance(value, Mapping):
-            value = per_joint(value, robot.joint_names, f"controllers.{name}.{key}")
-        elif isinstance(value, list):
-            value = tuple(value)
-        kwargs[key] = value
-    if name == "asmc" and "Gamma" not in kwargs:
-        kwargs["Gamma"] = asmc_gamma(robot)
-    try:
-        return cls(**kwargs)
-    except TypeError as exc:
-        raise ConfigError(f"controllers.{name}: {exc}") from exc
+_SCALES: dict[int, tuple[Robot, JointScales]] = {}
 
 
-#: The common closed-loop bandwidth ω_c [rad/s] of the shipped gains (configs/default.toml).
-OMEGA_C = 25.0
+def scales_for(config: Mapping[str, Any], robot: Robot) -> JointScales:
+    """The joint scales of ``robot`` (:mod:`exopin.scales`), cached per process.
 
-
-def asmc_gamma(robot: Robot, table: Mapping[str, float] | None = None) -> np.ndarray:
-    """ASMC's Γ per joint, by the shipped rule unless a table overrides it.
-
-    The rule is Γ_j = 4 ω_c M̄_j with the robot's own effective inertia M̄_j = 1/(M̂⁻¹)_jj at the
-    neutral pose, so that a robot of another size gets gains of its size; a ``table`` (by joint
-    name, part of a name or ``default``, as :func:`exopin.config.per_joint`) overrides the joints
-    it covers.
+    The scales are measured along the natural gait whatever the run's reference (so a robot's
+    gains do not change with the gait); only a robot the natural gait cannot be mapped onto is
+    measured along the reference of ``config``. A study builds the same controllers many times,
+    so they are computed once per robot.
     """
-    from exopin.config import match_joint
+    from exopin.scenario.robot import build_reference
 
-    rule = np.asarray(ASMCGains.from_bandwidth(OMEGA_C, 1.0 / nominal_b0(robot.model)).Gamma)
-    if not table:
-        return rule
-    keys = list(table)
-    return np.array(
-        [
-            float(table[k]) if (k := match_joint(keys, joint)) is not None else float(rule[j])
-            for j, joint in enumerate(robot.joint_names)
-        ]
-    )
+    cached = _SCALES.get(id(robot))
+    if cached is not None and cached[0] is robot:
+        return cached[1]
+    scales = joint_scales(robot, fallback=lambda: build_reference(config, robot))
+    if len(_SCALES) > 16:
+        _SCALES.clear()
+    _SCALES[id(robot)] = (robot, scales)
+    return scales
+
+
+def gains_for(
+    name: str, config: Mapping[str, Any], robot: Robot, scales: JointScales | None = None
+):
+    """The gains dataclass of inner controller ``name`` (:mod:`exopin.scenario.gains`).
+
+    The robot's rule times the multipliers of ``[controllers.<name>]``; ``scales`` default to
+    :func:`scales_for`.
+    """
+    scales = scales_for(config, robot) if scales is None else scales
+    return _gains_for(name, config, robot, scales)
 
 
 def make_controller(
@@ -98,6 +79,7 @@ def make_controller(
     robot: Robot,
     config: Mapping[str, Any],
     impedance: TabulatedImpedance | None = None,
+    scales: JointScales | None = None,
 ) -> Controller:
     """Build a controller by its command-line name (see :data:`CONTROLLER_NAMES`).
 
@@ -110,8 +92,8 @@ def make_controller(
             f"unknown controller {name!r}; choose from {', '.join(CONTROLLER_NAMES)} or 'all'"
         )
     inner_name = name.removeprefix("imp-")
-    cls = _INNER[inner_name][0]
-    gains = gains_for(inner_name, config, robot)
+    cls = _INNER[inner_name]
+    gains = gains_for(inner_name, config, robot, scales)
     inner = cls(robot.n, gains) if cls is ASMC else cls(robot.model, gains)
     if name.startswith("imp-"):
         require(impedance is not None, f"{name} needs an impedance profile")

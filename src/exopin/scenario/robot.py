@@ -31,10 +31,12 @@ def build_robot(
 ) -> Robot:
     """The nominal robot of a configuration (``urdf`` overrides ``robot.urdf``).
 
-    ``[robot]`` keys: ``urdf`` (a path or an example-robot-data name), ``joints`` (the active
-    joints; the others are locked), ``lock_at_deg`` (angles of locked joints by name),
-    ``passive`` (unactuated joints with a spring and damper: ``{name = {stiffness, rest_deg,
-    damping}}``) and ``effort_limit`` (actuator limits [N·m] by joint name, replacing the URDF's).
+    ``[robot]`` keys: ``urdf`` (a path or an example-robot-data name; ``load_config`` has made a
+    path absolute, relative to the file that named it), ``joints`` (the active joints; the others
+    are locked; the configuration's per-joint lists follow their order), ``lock_at_deg`` (angles
+    of locked joints by name), ``passive`` (unactuated joints with a spring and damper:
+    ``{name = {stiffness, rest_deg, damping}}``) and ``effort_limit`` (actuator limits [N·m] by
+    joint name, replacing the URDF's).
     """
     section = config.get("robot", {})
     source = urdf if urdf is not None else section.get("urdf")
@@ -94,8 +96,18 @@ def _load_robot_cached(key: str) -> Robot:
 def build_reference(
     config: Mapping[str, Any], robot: Robot, trajectory: str | None = None
 ) -> GaitTrajectory:
-    """The therapist's trajectory θ_d for the robot's joints."""
+    """The therapist's trajectory θ_d for the robot's joints.
+
+    The ``[trajectory.mapping]`` table decides where it is given; other joints are mapped by
+    their roles (:func:`exopin.roles.identify_joints`: clinical quantity and sign from the
+    geometry), see :func:`exopin.reference.mapping.resolve_mapping`.
+    """
+    from exopin.roles import identify_joints
+
     scenario = config["scenario"]
     source = trajectory if trajectory is not None else scenario["trajectory"]
     mapping = config.get("trajectory", {}).get("mapping") or None
-    return load_reference(source, robot.joint_names, period=scenario["period"], mapping=mapping)
+    return load_reference(
+        source, robot.joint_names, period=scenario["period"], mapping=mapping,
+        roles=identify_joints(robot),
+    )  # fmt: skip

@@ -24,6 +24,7 @@ from exopin.patient import ActivePatient, PassivePatient, PatientIntent, Resisti
 from exopin.reference import GaitTrajectory
 from exopin.robot import Robot
 from exopin.safety import SafetySupervisor
+from exopin.scenario.controllers import scales_for
 from exopin.scenario.robot import build_reference, build_robot
 from exopin.shaping import MotionLimits, SmoothStart
 from exopin.simulation import World
@@ -42,6 +43,17 @@ def build_world(
     reference = build_reference(config, robot) if reference is None else reference
     names = robot.joint_names
     n = robot.n
+    # Per-joint tables match a joint by its name, then by its clinical role (exopin.roles), and
+    # the patient's, disturbance's and supervisor's torques are those of the reference adult joint
+    # of that role, scaled to this joint (exopin.scales) unless scenario.scale_to_robot is false.
+    scales = scales_for(config, robot)
+
+    def joints(value: Any, key: str) -> np.ndarray:
+        return per_joint(value, names, key, aliases=scales.columns)
+
+    scaled = bool(sc.get("scale_to_robot", True))
+    size = scales.size_ratio if scaled else np.ones(n)
+    drive = scales.drive_ratio if scaled else np.ones(n)
     duration, dt = float(sc["duration"]), float(sc["control_dt"])
     require(duration > 0.0, f"scenario.duration = {duration} must be positive [s]")
     require(0.0 < dt <= 0.01, f"scenario.control_dt = {dt} must be in (0, 0.01] s")
@@ -64,13 +76,13 @@ def build_world(
     if kind == "active":
         intent = PatientIntent(
             reference,
-            amplitude_scale=per_joint(pat["amplitude_scale"], names, "patient.amplitude_scale"),
+            amplitude_scale=joints(pat["amplitude_scale"], "patient.amplitude_scale"),
             lag_s=float(pat["lag_fraction"]) * reference.period,
         )
         patient = ActivePatient(
             intent,
-            K_h=per_joint(pat["stiffness"], names, "patient.stiffness"),
-            B_h=per_joint(pat["damping"], names, "patient.damping"),
+            K_h=joints(pat["stiffness"], "patient.stiffness") * size,
+            B_h=joints(pat["damping"], "patient.damping") * size,
         )
         q_h = intent.evaluate(t)[0]
     elif kind == "passive":
@@ -78,7 +90,7 @@ def build_world(
         q_h = q_d.copy()
     else:
         raise ConfigError(f"patient.model = {kind!r} must be 'active' or 'passive'")
-    resist = per_joint(pat.get("resist_torque", 0.0), names, "patient.resist_torque")
+    resist = joints(pat.get("resist_torque", 0.0), "patient.resist_torque")
     if np.any(resist != 0.0):
         patient = ResistingPatient(
             patient,
@@ -91,7 +103,7 @@ def build_world(
 
     dist = config["disturbance"]
     disturbance = Disturbance(
-        per_joint(dist["amplitude"], names, "disturbance.amplitude"),
+        joints(dist["amplitude"], "disturbance.amplitude") * drive,
         rng=dist_rng,
         freq_range=tuple(dist["frequencies_hz"]),
         noise_fraction=float(dist["noise_fraction"]),
@@ -111,8 +123,8 @@ def build_world(
     cuff_noise = sensors.sample_cuff(steps, n)
 
     obs = config["observer"]
-    b0 = per_joint(obs["b0"], names, "observer.b0") if "b0" in obs else nominal_b0(robot.model)
-    omega0 = per_joint(obs["omega0"], names, "observer.omega0")
+    b0 = joints(obs["b0"], "observer.b0") if "b0" in obs else nominal_b0(robot.model)
+    omega0 = joints(obs["omega0"], "observer.omega0")
     h = float(obs["h"])
 
     def make_observer() -> ExtendedStateObserver:
@@ -120,12 +132,12 @@ def build_world(
 
     make_observer()  # validate the observer's parameters now, not in the middle of a run
 
-    offset = np.radians(per_joint(sc["initial_offset_deg"], names, "scenario.initial_offset_deg"))
-    limits, smooth, supervisor = _safety(config, robot)
+    offset = np.radians(joints(sc["initial_offset_deg"], "scenario.initial_offset_deg"))
+    limits, smooth, supervisor = _safety(config, robot, joints, size, scales.inertia)
     act = config.get("actuator", {})
     actuator = Actuator(n, dt, int(act.get("delay_ticks", 0)), float(act.get("bandwidth_hz", 0.0)))
-    viscous = per_joint(act.get("viscous", 0.0), names, "actuator.viscous")
-    coulomb = per_joint(act.get("coulomb", 0.0), names, "actuator.coulomb")
+    viscous = joints(act.get("viscous", 0.0), "actuator.viscous")
+    coulomb = joints(act.get("coulomb", 0.0), "actuator.coulomb")
     friction = None
     if np.any(viscous != 0.0) or np.any(coulomb != 0.0):
         friction = (viscous, coulomb, float(act.get("coulomb_velocity", 0.01)))
@@ -158,17 +170,22 @@ def build_world(
     )
 
 
-def _safety(config: Mapping[str, Any], robot: Robot):
-    """Motion limits, smooth start and supervisor of ``[limits]`` and ``[safety]`` (or None)."""
+def _safety(config: Mapping[str, Any], robot: Robot, joints, size: np.ndarray, inertia: np.ndarray):
+    """Motion limits, smooth start and supervisor of ``[limits]`` and ``[safety]`` (or None).
+
+    ``joints(value, key)`` expands a per-joint value; ``size`` scales the interaction limits and
+    the stop damping from the reference adult joints to this robot's, ``inertia`` is the joints'
+    effective inertia M̄ [kg·m²] (exopin.scales).
+    """
     names = robot.joint_names
     lim = config.get("limits", {})
     lower = np.maximum(
         robot.lower_limits,
-        np.radians(per_joint(lim.get("rom_lower_deg", -180.0), names, "limits.rom_lower_deg")),
+        np.radians(joints(lim.get("rom_lower_deg", -180.0), "limits.rom_lower_deg")),
     )
     upper = np.minimum(
         robot.upper_limits,
-        np.radians(per_joint(lim.get("rom_upper_deg", 180.0), names, "limits.rom_upper_deg")),
+        np.radians(joints(lim.get("rom_upper_deg", 180.0), "limits.rom_upper_deg")),
     )
     require(
         bool(np.all(lower < upper)),
@@ -186,11 +203,16 @@ def _safety(config: Mapping[str, Any], robot: Robot):
     saf = config.get("safety", {})
     supervisor = None
     if saf.get("enabled", True):
+        # The damping stop is capped by the joints' effective inertia and the bandwidth of the
+        # velocity it feeds back (the observer's ω0), see exopin.safety.
+        omega0 = config.get("observer", {}).get("omega0")
+        bandwidth = None if omega0 is None else joints(omega0, "observer.omega0")
+        windows = ("saturation_window", "chattering_limit", "chattering_window")
+        options = {key: float(saf[key]) for key in windows if key in saf}  # else exopin.safety's
         supervisor = SafetySupervisor(
             names,
-            tau_e_limit=per_joint(
-                saf.get("interaction_limit", np.inf), names, "safety.interaction_limit"
-            ),
+            tau_e_limit=joints(saf.get("interaction_limit", np.inf), "safety.interaction_limit")
+            * size,
             tau_e_time=float(saf.get("interaction_time", 0.1)),
             rom_lower=lower,
             rom_upper=upper,
@@ -199,6 +221,9 @@ def _safety(config: Mapping[str, Any], robot: Robot):
             velocity_limit=robot.velocity_limits,
             stop_mode=str(saf.get("stop_mode", "damping")),
             ramp_time=float(saf.get("ramp_time", 0.2)),
-            damping=per_joint(saf.get("damping", 20.0), names, "safety.damping"),
+            damping=joints(saf.get("damping", 20.0), "safety.damping") * size,
+            inertia=inertia,
+            velocity_bandwidth=bandwidth,
+            **options,
         )
     return limits, smooth, supervisor
