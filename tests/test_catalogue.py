@@ -78,16 +78,16 @@ def test_every_legged_model_runs_or_says_why(name, tmp_path, capsys):
     assert "choose the joints to actuate" in message and "revolute joints:" in message
     guess = suggest_leg(_example_robot_data_model(name)[0])
     assert guess is not None
-    lines = guess.toml(name)
-    for line in lines:
-        assert line in message  # the example in the message is the one run below
+    line = guess.toml(name)
+    assert line in message  # the example in the message is the one run below
     config = tmp_path / "leg.toml"
-    config.write_text("\n".join(lines) + "\n")
+    config.write_text(line + "\n")
     try:
         _run(main, out, "--config", str(config))
     except ExopinError as exc:
         assert name not in MUST_RUN, f"{name}: {exc}"
-        assert "\n" not in str(exc) and not out.exists()
+        # exopin.cli.run prints any message on one line (a TOML fix may span lines here)
+        assert str(exc).strip() and not out.exists()
         return
     metrics = json.loads((out / "metrics.json").read_text())
     assert set(metrics["controllers"]) == {"ctc"}
@@ -103,9 +103,22 @@ def test_talos_legs_limits_are_repaired_not_a_traceback():
     assert robot.n == 2 and (robot.velocity_limits > 0).all()
 
 
-def test_suggested_human_leg_has_clinical_signs():
-    """The guess for human agrees with tests/test_models.py's check of the foot's motion."""
-    guess = suggest_leg(_example_robot_data_model("human")[0])
-    assert (guess.hip, guess.knee, guess.hip_sign, guess.knee_sign) == (
-        "left_hip_Z", "left_knee_Z", 1, 1,
-    )  # fmt: skip
+def test_suggested_legs_get_clinical_signs_from_the_geometry():
+    """The guess for human (its axes as the clinical ones) and for iCub (whose root frame faces
+    backwards: x posterior, y right; knee flexion negative) yields joints whose roles and signs
+    exopin.roles finds; iCub's hip flexes positive (range −44°..132°), its knee negative."""
+    from exopin.robot import load_robot
+    from exopin.roles import identify_joints
+
+    expected = {
+        "human": ("left_hip_Z", "left_knee_Z", 1, 1),
+        "icub": ("l_hip_pitch", "l_knee", 1, -1),
+    }
+    for name, (hip, knee, hip_sign, knee_sign) in expected.items():
+        guess = suggest_leg(_example_robot_data_model(name)[0])
+        assert (guess.hip, guess.knee) == (hip, knee)
+        roles = identify_joints(load_robot(name, joints=[guess.hip, guess.knee]))
+        assert [(r.column, r.sign, r.side) for r in roles] == [
+            ("hip_flexion", hip_sign, "left"),
+            ("knee_flexion", knee_sign, "left"),
+        ]

@@ -338,32 +338,21 @@ class LegGuess:
     Attributes:
         hip: the hip joint that flexes in the same plane as the knee.
         knee: the knee joint.
-        hip_sign: +1 if a positive hip angle moves the foot forward (+x), else −1: the sign that
-            maps a clinical hip flexion onto the joint.
-        knee_sign: +1 if a positive knee angle moves the foot backward (−x), else −1.
     """
 
     hip: str
     knee: str
-    hip_sign: int
-    knee_sign: int
 
-    def toml(self, source: str) -> list[str]:
-        """A configuration that actuates this leg and maps the gait table's columns onto it.
+    def toml(self, source: str) -> str:
+        """A configuration line that actuates this leg (an inline table: it stands on its own).
+
+        The reference mapping and the signs need no line: they come from the joints' geometry
+        (:mod:`exopin.roles`).
 
         Args:
             source: the ``[robot] urdf`` value (a model name or a URDF path).
-
-        Returns:
-            Two lines of TOML (inline tables: each line stands on its own), ``robot = {...}``
-            and ``trajectory = {...}``.
         """
-        hip = f'{self.hip} = {{ column = "hip_flexion", sign = {self.hip_sign} }}'
-        knee = f'{self.knee} = {{ column = "knee_flexion", sign = {self.knee_sign} }}'
-        return [
-            f'robot = {{ urdf = "{source}", joints = ["{self.hip}", "{self.knee}"] }}',
-            f"trajectory = {{ mapping = {{ {hip}, {knee} }} }}",
-        ]
+        return f'robot = {{ urdf = "{source}", joints = ["{self.hip}", "{self.knee}"] }}'
 
 
 def suggest_leg(model: pin.Model) -> LegGuess | None:
@@ -372,8 +361,8 @@ def suggest_leg(model: pin.Model) -> LegGuess | None:
     The leg is the subtree of the first revolute joint whose name has a leg word (hip, knee, leg,
     thigh, calf, HFE...); its knee is the first joint named like one (knee, KFE, calf), else the
     first that sits more than 10 cm from its parent joint; its hip is the nearest ancestor of the
-    knee whose axis is parallel to the knee's at the neutral pose (the sagittal pair). The signs
-    come from moving each joint by 0.2 rad and looking where the leg's farthest frame goes.
+    knee whose axis is parallel to the knee's at the neutral pose (the sagittal pair). Roles and
+    signs of the chosen joints are then the business of :func:`exopin.roles.identify_joints`.
 
     Args:
         model: a Pinocchio model (a floating base is allowed; it stays at the neutral pose).
@@ -412,30 +401,7 @@ def suggest_leg(model: pin.Model) -> LegGuess | None:
 
     parallel = [i for i in ancestors if abs(float(axis(i) @ axis(knee))) > 0.99]
     hip = parallel[0] if parallel else ancestors[0]
-    below = set(model.subtrees[knee])
-    frames = [f for f in range(model.nframes) if model.frames[f].parentJoint in below]
-    knee_at = data.oMi[knee].translation.copy()
-    # the foot: the frame below the knee farthest from it at the neutral pose
-    far = max(frames, key=lambda f: np.linalg.norm(data.oMf[f].translation - knee_at), default=None)
-
-    def tip(q: np.ndarray) -> float:
-        pin.framesForwardKinematics(model, data, q)
-        where = data.oMi[max(below)] if far is None else data.oMf[far]
-        return float(where.translation[0])
-
-    rest = tip(q0)
-
-    def moved(i: int) -> float:
-        q = q0.copy()
-        q[model.joints[i].idx_q] += 0.2
-        return tip(q) - rest
-
-    return LegGuess(
-        hip=model.names[hip],
-        knee=model.names[knee],
-        hip_sign=1 if moved(hip) >= 0.0 else -1,
-        knee_sign=1 if moved(knee) <= 0.0 else -1,
-    )
+    return LegGuess(hip=model.names[hip], knee=model.names[knee])
 
 
 def _refuse_whole_body(model: pin.Model, label: str, source: object, exempt: Sequence[str]) -> None:
@@ -455,8 +421,10 @@ def _refuse_whole_body(model: pin.Model, label: str, source: object, exempt: Seq
     name = str(source).removeprefix("example-robot-data:")
     guess = suggest_leg(model)
     if guess is not None:
-        robot_line, mapping_line = guess.toml(name)
-        example = f"for one leg, e.g. the two lines {robot_line} and {mapping_line}"
+        example = (
+            f"for one leg, e.g. the line {guess.toml(name)} (the reference mapping and the signs "
+            "then come from the joints' geometry: see python scripts/inspect_robot.py)"
+        )
     else:
         example = (
             f'e.g. robot = {{ urdf = "{name}", joints = ["{revolute[0]}"] }} and a '

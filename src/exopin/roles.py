@@ -262,7 +262,9 @@ def _ancestors(model: pin.Model, frame: int) -> list[int]:
     return path[::-1]
 
 
-def _leg_geometry(robot: Robot, model: pin.Model, data: pin.Data, joint: str) -> _Leg:
+def _leg_geometry(
+    robot: Robot, model: pin.Model, data: pin.Data, joint: str, flip: int = 1
+) -> _Leg:
     frame_id = model.getFrameId(joint, pin.FrameType.JOINT)
     movable = _movable_frames(model, robot)
     above = [f for f in _ancestors(model, frame_id) if f in movable]
@@ -285,6 +287,11 @@ def _leg_geometry(robot: Robot, model: pin.Model, data: pin.Data, joint: str) ->
         if j and model.inertias[j].mass > 0.0:
             com = data.oMi[j].act(model.inertias[j].lever)
             points.append((model.getFrameId(model.names[j], pin.FrameType.JOINT), com))
+    # only points this joint moves: in a model reduced to one leg, frames of the locked other
+    # leg may hang below the same root (attached to the base) and must not be taken for its foot
+    moved_by = set(model.subtrees[model.getJointId(joint)])
+    own = [(f, p) for f, p in points if model.frames[f].parentJoint in moved_by]
+    points = own or points
     dist = [np.linalg.norm(p - root) for _, p in points]
     k = int(np.argmax(dist))
     foot_frame, foot = points[k]
@@ -295,7 +302,7 @@ def _leg_geometry(robot: Robot, model: pin.Model, data: pin.Data, joint: str) ->
     chain = [f for f in _ancestors(model, foot_frame) if f in movable]
     if frame_id not in chain:  # the foot is on another branch: use this joint's own subtree
         chain = above
-    side, side_reason = _side_from_geometry(model, data, root)
+    side, side_reason = _side_from_geometry(model, data, root, flip)
     if length < 1e-6:
         return _Leg(None, "the joint moves no point of the leg", side, side_reason, foot_joint,
                     foot_local)  # fmt: skip
@@ -335,11 +342,11 @@ def _leg_geometry(robot: Robot, model: pin.Model, data: pin.Data, joint: str) ->
 
 
 def _side_from_geometry(
-    model: pin.Model, data: pin.Data, hip: np.ndarray
+    model: pin.Model, data: pin.Data, hip: np.ndarray, flip: int = 1
 ) -> tuple[str | None, str]:
     base = model.inertias[0]
     midline = float(base.lever[1]) if base.mass > 0.0 else 0.0
-    offset = float(hip[1]) - midline
+    offset = flip * (float(hip[1]) - midline)
     if abs(offset) > 0.02:
         side = "left" if offset > 0 else "right"
         return side, f"its hip is {100 * abs(offset):.0f} cm to the {side} of the body's midline"
@@ -372,6 +379,50 @@ def _probe(
     return data.oMi[body].act(local) - before
 
 
+#: A knee whose range of motion on one side is at least this many times the other side's, and
+#: at least :data:`KNEE_FLEXION_RANGE` [rad], tells which way the leg flexes (knees bend one way).
+KNEE_RANGE_ASYMMETRY = 3.0
+KNEE_FLEXION_RANGE = 1.0
+
+
+def _anterior(robot: Robot, model: pin.Model, data: pin.Data, q0: np.ndarray) -> tuple[int, str]:
+    """+1 when the base frame's +x is anterior (exopin's convention), −1 when it is posterior.
+
+    Knees bend one way only: a sagittal knee whose range of motion is strongly one-sided flexes
+    to that side, and knee flexion moves the foot posterior. If moving such a knee toward its
+    large side moves the foot along +x, the base frame faces backwards (iCub's root frame, say:
+    x backward, y right); the frame is then read turned by 180° about z. Without such a knee the
+    convention (+x anterior) stands.
+    """
+    votes = []
+    for name in robot.joint_names:
+        if parse_name(name).role != "knee" and "knee" not in name.lower():
+            continue
+        jid = model.getJointId(name)
+        axis = _axis_in_base(model, data, jid)
+        if abs(axis[1]) < 0.8:  # not a sagittal knee
+            continue
+        i = model.joints[jid].idx_q
+        lo, hi = float(model.lowerPositionLimit[i]), float(model.upperPositionLimit[i])
+        if not (np.isfinite(lo) and np.isfinite(hi)):
+            continue
+        if hi >= KNEE_FLEXION_RANGE and hi >= KNEE_RANGE_ASYMMETRY * max(-lo, 0.0):
+            flex = 1.0
+        elif -lo >= KNEE_FLEXION_RANGE and -lo >= KNEE_RANGE_ASYMMETRY * max(hi, 0.0):
+            flex = -1.0
+        else:
+            continue
+        leg = _leg_geometry(robot, model, data, name, 1)
+        moved = _probe(model, q0, jid, leg.foot_joint, leg.foot_local)
+        if abs(moved[0]) > 1e-4:
+            votes.append(-1 if flex * moved[0] > 0.0 else 1)
+    if votes and sum(votes) < 0:
+        return -1, (
+            "the base frame faces backwards (its knees flex toward +x): read turned 180° about z"
+        )
+    return 1, ""
+
+
 def identify_joints(robot: Robot) -> tuple[JointRole, ...]:
     """Identify every active joint of a robot (module docstring): one :class:`JointRole` each.
 
@@ -387,12 +438,13 @@ def identify_joints(robot: Robot) -> tuple[JointRole, ...]:
     pin.forwardKinematics(model, data, q0)
     pin.updateFramePlacements(model, data)
     pin.computeJointJacobians(model, data, q0)
+    flip, flip_reason = _anterior(robot, model, data, q0)
     roles = []
     for name in robot.joint_names:
         jid = model.getJointId(name)
         axis = _axis_in_base(model, data, jid)
         hint = parse_name(name)
-        leg = _leg_geometry(robot, model, data, name)
+        leg = _leg_geometry(robot, model, data, name, flip)
         k = int(np.argmax(np.abs(axis)))
         geo_plane = _PLANE_OF_AXIS[k]
         oblique = abs(axis[k]) < 0.8
@@ -425,7 +477,7 @@ def identify_joints(robot: Robot) -> tuple[JointRole, ...]:
         column = _COLUMN.get((role, motion))
         sign, move = 1, ""
         if motion != "unknown":
-            sign, move, sure = _sign(model, data, q0, jid, role, motion, side, leg)
+            sign, move, sure = _sign(model, data, q0, jid, role, motion, side, leg, flip)
             if not sure:
                 agrees = False
                 notes.append("the test point barely moves in the clinical direction")
@@ -436,6 +488,7 @@ def identify_joints(robot: Robot) -> tuple[JointRole, ...]:
             + (f"; {role} because {leg.role_reason}" if leg.role and not hint.role else "")
             + (f"; {leg.role_reason}" if leg.role is None and not hint.role else "")
             + f"; {side_reason}"
+            + (f"; {flip_reason}" if flip_reason else "")
             + (f"; WARNING: {', '.join(notes)}" if notes else "")
         )
         roles.append(
@@ -456,19 +509,22 @@ def identify_joints(robot: Robot) -> tuple[JointRole, ...]:
     return tuple(roles)
 
 
-def _sign(model, data, q0, jid, role, motion, side, leg) -> tuple[int, str, bool]:
-    """The clinical sign of joint ``jid`` by forward kinematics; and a phrase saying so."""
-    lateral = np.array([0.0, -1.0, 0.0]) if side == "right" else np.array([0.0, 1.0, 0.0])
+def _sign(model, data, q0, jid, role, motion, side, leg, flip=1) -> tuple[int, str, bool]:
+    """The clinical sign of joint ``jid`` by forward kinematics; and a phrase saying so.
+
+    ``flip`` = −1 reads the base frame turned by 180° about z (anterior −x, left −y).
+    """
+    lateral = flip * (np.array([0.0, -1.0, 0.0]) if side == "right" else np.array([0.0, 1.0, 0.0]))
     centre = data.oMi[jid].translation
     if motion in ("flexion", "abduction"):
         body, local = leg.foot_joint, leg.foot_local
         direction = {
-            "flexion": np.array([1.0, 0.0, 0.0]) if role != "knee" else np.array([-1.0, 0, 0]),
+            "flexion": flip * np.array([1.0, 0.0, 0.0] if role != "knee" else [-1.0, 0.0, 0.0]),
             "abduction": lateral,
         }[motion]
     else:
         point = centre + PROBE_LEVER * (
-            np.array([0.0, 0.0, -1.0]) if motion == "inversion" else np.array([1.0, 0.0, 0.0])
+            np.array([0.0, 0.0, -1.0]) if motion == "inversion" else flip * np.array([1.0, 0, 0])
         )
         body, local = jid, data.oMi[jid].actInv(point)
         direction = np.array([0.0, 0.0, 1.0]) if motion == "dorsiflexion" else -lateral
