@@ -35,6 +35,10 @@ def main(argv=None) -> int:
     p.add_argument("--duration", type=float, default=5.0, help="simulated seconds per loop timing")
     p.add_argument("--skip-paper", action="store_true", help="skip the paper-reproduction timing")
     args = p.parse_args(argv)
+    if args.json:  # checked before the measurements, not after them
+        from exopin.cli import check_output_file
+
+        check_output_file(args.json, "--json")
 
     from exopin.benchmark import default_config, loop_costs, step_costs
     from exopin.config import load_config

@@ -41,8 +41,7 @@ from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
 
-from exopin.cli import add_config_option, run
-from exopin.config import load_config
+from exopin.cli import add_config_option, load_config_or_print, run
 from exopin.errors import ConfigError, UncertifiedImpedance
 from exopin.impedance.benchmark import benchmark_design, format_benchmark
 from exopin.impedance.config import parse_impedance_table
@@ -92,12 +91,20 @@ def parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = parser().parse_args(argv)
+    from exopin.cli import check_output_file
+
+    if not args.benchmark:  # the outputs are checked before the design, not after it
+        check_output_file(args.out, "--out")
+        if args.plot is not None:
+            check_output_file(args.plot or Path(args.out).with_suffix(".png"), "--plot")
     if args.benchmark:
         print(format_benchmark(benchmark_design(structures=("diagonal", "full"))))
         return 0
     # The robot as the simulator builds it: the config's [robot] table (active joints, locked and
     # passive ones), with --urdf overriding its file.
-    full = load_config(args.config)
+    full = load_config_or_print(args)
+    if full is None:  # --print-config: printed, no work
+        return 0
     robot = build_robot(full, urdf=args.urdf)
     from exopin.roles import default_rules, print_assignments
 

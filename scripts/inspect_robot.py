@@ -36,7 +36,11 @@ def parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = parser().parse_args(argv)
-    from exopin.config import load_config
+    if args.write_config:  # checked before the robot is inspected
+        from exopin.cli import check_output_file
+
+        check_output_file(args.write_config, "--write-config")
+    from exopin.cli import load_config_or_print
     from exopin.errors import ConfigError
     from exopin.inspection import format_report, inspect_robot, proposed_config
     from exopin.scenario import build_robot
@@ -48,7 +52,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         if not joints:
             raise ConfigError(f"--joints {args.joints!r} names no joint; give a,b,c")
         overrides["robot.joints"] = joints
-    config = load_config(args.config, overrides)
+    config = load_config_or_print(args, overrides)
+    if config is None:  # --print-config: printed, no work
+        return 0
     robot = build_robot(config)
     reports = inspect_robot(robot, config)
     urdf = str(config["robot"].get("urdf"))

@@ -41,12 +41,20 @@ def main(argv=None) -> int:
     p.add_argument("--out", default="viz", help="the gallery folder (default viz/)")
     p.add_argument("--workers", type=int, help="processes (default: one per core)")
     args = p.parse_args(argv)
+    from exopin.cli import check_output_dir, check_output_file
+
+    # Every output is checked before the runs: --results (unless reused), --out and its files.
+    if not args.source:
+        check_output_dir(args.results, create=False, option="--results")
+    check_output_dir(args.out, create=False)
+    for name in (*FIGURES, ANIMATION, "table2.md", "README.md"):
+        check_output_file(Path(args.out) / name)
 
     from exopin import figures, viz
     from exopin.cli import atomic_path, write_text_atomic
     from exopin.config import load_config
     from exopin.errors import ExopinError
-    from exopin.experiment import run_comparison, write_outputs
+    from exopin.experiment import check_complete, run_comparison, write_outputs
     from exopin.log import RunLog
     from exopin.metrics import compute_metrics
     from exopin.paper import TABLE2_CONTROLLERS
@@ -57,6 +65,7 @@ def main(argv=None) -> int:
         results = Path(args.source)
         if not (results / "metrics.json").is_file():
             raise ExopinError(f"{results} has no metrics.json; run scripts/simulate.py --out DIR")
+        check_complete(results)  # not a set whose writer was stopped midway
     else:
         results = Path(args.results)
         config = load_config(None)

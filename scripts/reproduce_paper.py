@@ -33,17 +33,31 @@ def main(argv=None) -> int:
     p.add_argument("--no-plots", action="store_true", help="skip the figures")
     p.add_argument("--workers", type=int, help="processes (default: one per core)")
     args = p.parse_args(argv)
+    from exopin.cli import check_output_dir, check_output_file
+
+    # Every output is checked before the runs: DIR, DIR/natural, DIR/second and DIR/report.md.
+    out = check_output_dir(args.out, create=False)
+    for trajectory in ("natural", "second"):
+        check_output_dir(out / trajectory, create=False)
+    check_output_file(out / "report.md")
 
     from tqdm import tqdm
 
-    from exopin.config import PAPER_LAW_CONFIG, load_config
+    from exopin.cli import load_config_or_print
+    from exopin.config import PAPER_LAW_CONFIG
     from exopin.experiment import stop_lines
     from exopin.paper import TRAJECTORIES, reproduce
 
-    config = load_config(  # the paper's law (no ASMC anti-windup) unless a --config says otherwise
-        [PAPER_LAW_CONFIG, *(args.config or [])],
+    config = load_config_or_print(  # the paper's law (no ASMC anti-windup) unless a --config
+        args,  # says otherwise
         {"scenario.seed": args.seed, "scenario.duration": args.duration},
+        first=[PAPER_LAW_CONFIG],
     )
+    if config is None:  # --print-config: printed, no work
+        return 0
+    from exopin.resources import check_comparison
+
+    check_comparison(config, 14, args.workers, what="the reproduction")  # before any run
     start = time.perf_counter()
     with tqdm(total=14, desc="runs", unit="run", file=sys.stderr) as bar:
         report = reproduce(

@@ -36,6 +36,11 @@ def main(argv=None) -> int:
     )
     p.add_argument("--workers", type=int, help="processes (default: one per core)")
     args = p.parse_args(argv)
+    from exopin.cli import check_output_dir, check_output_file
+
+    check_output_dir(args.out, create=False)  # before the family is loaded and run
+    for name in ("family.md", "family.json"):
+        check_output_file(Path(args.out) / name)
 
     from exopin.cli import check_output_dir, write_text_atomic
     from exopin.experiment import run_comparison

@@ -8,6 +8,12 @@ to --out: runs.jsonl (journal: an interrupted study resumes where it stopped), s
 sample, run and joint), summary.json (statistics, paired comparisons with intervals, verdicts),
 table.md and box plots.
 
+The journal records the inputs of its runs (the URDF's and trajectory files' contents, the merged
+configuration, the impedance, the seed, the code version): rerunning into the same --out resumes
+only if they are the same (more samples, controllers or trajectories extend the study), and
+otherwise refuses, naming what changed; --fresh starts again, keeping the old journal as
+runs.old.jsonl. A trajectory or controller given twice is refused.
+
 Examples:
     python scripts/robustness.py --samples 100 --out results/robustness
     python scripts/robustness.py --controller imp-asmc,asmc --samples 20 --duration 4 --workers 2
@@ -54,24 +60,34 @@ def parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--out", default="results/robustness", help="output directory")
     p.add_argument("--no-plots", action="store_true", help="skip the box plots")
+    p.add_argument(
+        "--fresh",
+        action="store_true",
+        help="start again in --out even if its journal was made with other inputs (the old "
+        "journal is moved aside to runs.old.jsonl, study.json to study.old.json)",
+    )
     return p
 
 
 def main(argv=None) -> int:
     args = parser().parse_args(argv)
+    from exopin.cli import check_output_dir
+
+    check_output_dir(args.out, create=False)  # an unwritable output fails now, not after the runs
     from tqdm import tqdm
 
-    from exopin.config import load_config
+    from exopin.cli import load_config_or_print
     from exopin.scenario import parse_controllers
     from exopin.study import Study, open_backend, run_study, write_outputs
     from exopin.study.report import markdown, summarise_study
 
     names = parse_controllers(args.controller)
     trajectories = tuple(t.strip() for t in args.trajectory.split(",") if t.strip())
-    config = load_config(
-        args.config,
-        {"scenario.duration": args.duration, "scenario.uncertainty": args.uncertainty},
+    config = load_config_or_print(
+        args, {"scenario.duration": args.duration, "scenario.uncertainty": args.uncertainty}
     )
+    if config is None:  # --print-config: printed, no work
+        return 0
     study = Study(
         config,
         names,
@@ -93,13 +109,15 @@ def main(argv=None) -> int:
     start = time.perf_counter()
     with open_backend(args.workers, args.scheduler) as backend:
         try:
-            result = run_study(study, args.out, backend, progress)
+            result = run_study(study, args.out, backend, progress, fresh=args.fresh)
         finally:
             if bar is not None:
                 bar.close()
     summary = summarise_study(result)
     write_outputs(result, args.out, plots=not args.no_plots, summary=summary)
     print("\n".join(line for line in markdown(summary).splitlines() if line.startswith("- [")))
+    if result.previous_journal:
+        print(f"started again (--fresh): the previous journal is {result.previous_journal}")
     t = result.timing
     rate = f"{t['throughput']:.2f}" if t["throughput"] else "n/a"
     print(

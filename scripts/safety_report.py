@@ -272,12 +272,18 @@ def main(argv=None) -> int:
     p.add_argument("--sections", default="12345", help="which sections to run, e.g. 125")
     p.add_argument("--json", help="write every figure to this JSON file")
     args = p.parse_args(argv)
+    if args.json:  # checked before the sections run, not after them
+        from exopin.cli import check_output_file
 
-    from exopin.config import load_config
+        check_output_file(args.json, "--json")
+
+    from exopin.cli import load_config_or_print
     from exopin.scenario import parse_controllers
 
     start = time.perf_counter()
-    config = load_config(args.config)
+    config = load_config_or_print(args)
+    if config is None:  # --print-config: printed, no work
+        return 0
     names = parse_controllers(args.controllers)
     bench = Bench(config)
     out: dict = {"controllers": list(names)}

@@ -63,9 +63,14 @@ def parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     args = parser().parse_args(argv)
+    from exopin.cli import check_output_dir, check_output_file
+
+    check_output_dir(args.out, create=False)  # an unwritable output fails now, not after the runs
+    if args.record:
+        check_output_file(args.record, "--record")
     from tqdm import tqdm
 
-    from exopin.config import load_config
+    from exopin.cli import load_config_or_print
     from exopin.experiment import (
         format_table,
         stop_lines,
@@ -76,8 +81,8 @@ def main(argv=None) -> int:
     from exopin.scenario import parse_controllers
 
     names = parse_controllers(args.controller)
-    config = load_config(
-        args.config,
+    config = load_config_or_print(
+        args,
         {
             "robot.urdf": args.urdf,
             "scenario.trajectory": args.trajectory,
@@ -87,6 +92,11 @@ def main(argv=None) -> int:
             "patient.model": args.patient,
         },
     )
+    if config is None:  # --print-config: printed, no work
+        return 0
+    from exopin.resources import check_comparison
+
+    check_comparison(config, len(names), args.workers)  # memory and time, before any run
     from exopin.roles import print_assignments
 
     print_assignments(config)  # one line per joint: column, sign, schedule and why
@@ -102,8 +112,11 @@ def main(argv=None) -> int:
         viz.drawable_geometry(robot)
     start = time.perf_counter()
     with worker_pool(args.workers, len(names)) as pool:  # the runs, then the figures and logs
+        # The inputs are checked (and the impedance loaded or designed, which may warn) before the
+        # progress bar is drawn, so that a warning has a line of its own.
+        pending = submit_comparison(config, names, args.impedance, pool)
         with tqdm(total=len(names), desc="runs", unit="run", file=sys.stderr) as bar:
-            comparison = submit_comparison(config, names, args.impedance, pool).result(
+            comparison = pending.result(
                 progress=lambda name: (bar.set_postfix_str(name), bar.update())
             )
         for warning in comparison.scenario["reference_demand"]["warnings"]:

@@ -54,25 +54,37 @@ def parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     args = parser().parse_args(argv)
+    from exopin.cli import check_output_file
+
+    # The outputs are checked before the trials, not after them.
+    check_output_file(args.out, "--out")
+    check_output_file(args.report or Path(args.out).with_suffix(".json"), "--report")
     from tqdm import tqdm
 
-    from exopin.cli import write_text_atomic
-    from exopin.config import load_config, require
+    from exopin.cli import load_config_or_print, write_text_atomic
+    from exopin.config import require
+    from exopin.scenario import parse_controllers
     from exopin.study import Objective, open_backend
     from exopin.study.report import nan_to_none
+    from exopin.study.study import check_distinct_trajectories
     from exopin.tuning import TuningSettings, tune_controller, tuned_config_text
 
-    names = INNER if args.controller == "all" else tuple(args.controller.split(","))
+    # parse_controllers refuses a name given twice (it would be tuned twice).
+    names = INNER if args.controller.strip() == "all" else parse_controllers(args.controller)
     for name in names:
         require(name in INNER, f"unknown inner controller {name!r}; choose from {', '.join(INNER)}")
-    config = load_config(args.config, {"scenario.uncertainty": args.uncertainty})
+    trajectories = tuple(t.strip() for t in args.trajectory.split(",") if t.strip())
+    check_distinct_trajectories(trajectories)  # a duplicate would weigh its runs twice
+    config = load_config_or_print(args, {"scenario.uncertainty": args.uncertainty})
+    if config is None:  # --print-config: printed, no work
+        return 0
     settings = TuningSettings(
         trials=args.trials,
         train_samples=args.train_samples,
         test_samples=args.test_samples,
         train_duration=args.train_duration,
         test_duration=args.test_duration,
-        trajectories=tuple(t for t in args.trajectory.split(",") if t),
+        trajectories=trajectories,
         seed=args.seed,
     )
     objective = Objective()

@@ -220,7 +220,8 @@ def test_interrupted_study_resumes_and_other_study_is_refused(base, tmp_path):
     with pytest.raises(_Interrupted):
         run_study(study, tmp_path, backend=_StopAfter(3))
     journal = tmp_path / "runs.jsonl"
-    assert len(journal.read_text().splitlines()) == 3
+    # 1 + 3: the journal's first line records the study's inputs (issue 19), then one per run.
+    assert len(journal.read_text().splitlines()) == 1 + 3
     with journal.open("a") as f:
         f.write('{"run": "00001/natural/ct')  # a line cut short by the interruption
     resumed = run_study(study, tmp_path)
@@ -232,10 +233,11 @@ def test_interrupted_study_resumes_and_other_study_is_refused(base, tmp_path):
 
     extended = run_study(tiny(base, samples=3), tmp_path)  # more samples: only the new ones run
     assert extended.timing["runs"] == 2
-    with pytest.raises(ConfigError, match="holds another study"):
+    # The refusal now names what changed (issue 19) instead of "holds another study".
+    with pytest.raises(ConfigError, match=r"made with other inputs \(the seed 7 → 8\)"):
         run_study(tiny(base, seed=8), tmp_path)
     other = load_config(None, {"scenario.duration": 0.5, "scenario.uncertainty": 0.1})
-    with pytest.raises(ConfigError, match="holds another study"):
+    with pytest.raises(ConfigError, match="scenario.uncertainty 0.2 → 0.1"):
         run_study(tiny(other), tmp_path)
 
 

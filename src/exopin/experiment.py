@@ -21,6 +21,7 @@ from __future__ import annotations
 import json
 import os
 import platform
+import shutil
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from concurrent.futures import Executor, Future, ProcessPoolExecutor
 from contextlib import contextmanager
@@ -124,20 +125,29 @@ def _run_one(config: Mapping[str, Any], name: str, impedance_file: str | None) -
 def worker_pool(workers: int | None = None, jobs: int | None = None) -> Iterator[Executor | None]:
     """A process pool of ``workers`` processes (default one per core, at most ``jobs``).
 
-    Yields None when there would be one worker only: callers then work in this process. If the
-    block raises (a run diverged, Ctrl-C), the work not yet started is cancelled.
+    Yields None when there would be one worker only: callers then work in this process. The
+    count is capped at the cores and the jobs (:func:`exopin.resources.cap_workers`; fewer than
+    one is refused). If the block raises (a run diverged, Ctrl-C, SIGTERM), the work not yet
+    started is cancelled and the workers are terminated, not waited for; a worker whose parent
+    dies (SIGKILL) exits by itself (:func:`exopin.study.executor.init_worker`).
+
+    Raises:
+        ConfigError: ``workers`` is not a whole number >= 1.
     """
-    workers = workers or os.cpu_count() or 1
-    if jobs is not None:
-        workers = min(workers, jobs)
+    from exopin.resources import cap_workers
+    from exopin.study.executor import init_worker, stop_pool
+
+    workers = cap_workers(workers, jobs)
     if workers <= 1:
         yield None
         return
-    pool = ProcessPoolExecutor(max_workers=workers)
+    pool = ProcessPoolExecutor(
+        max_workers=workers, initializer=init_worker, initargs=(os.getpid(),)
+    )
     try:
         yield pool
     except BaseException:
-        pool.shutdown(wait=True, cancel_futures=True)
+        stop_pool(pool)
         raise
     pool.shutdown(wait=True)
 
@@ -333,6 +343,10 @@ def format_table(comparison: Comparison, keys: Sequence[str] | None = None) -> s
     return "\n".join(lines)
 
 
+#: The marker of an output directory whose set of files is being replaced (:func:`write_outputs`).
+INCOMPLETE_MARKER = ".incomplete"
+
+
 def write_outputs(
     comparison: Comparison,
     out_dir: str | Path,
@@ -342,38 +356,158 @@ def write_outputs(
     """Write ``metrics.json``, the logs, the table and (optionally) the figures; return paths.
 
     With a ``pool``, the logs are compressed and the figures drawn in its workers.
+
+    The set is written as one unit. Every file is first written (each atomically) into a staging
+    folder beside ``out_dir`` (``.NAME.incoming-PID-XXXX``); a failure or a kill while writing,
+    which is where the time goes, leaves ``out_dir`` exactly as it was (the next call removes a
+    staging folder whose process is gone). Then:
+
+    - ``out_dir`` does not exist: the staging folder is renamed to it, one atomic step.
+    - ``out_dir`` exists: it cannot be swapped as a whole, because it may hold what is not this
+      set's (``--out results``, the default, holds ``results/paper`` and a running study in
+      ``results/robustness``, and a ``--record`` page may sit there). So a marker
+      :data:`INCOMPLETE_MARKER` is written in it first, the staged files are renamed into it one
+      by one, the files of a previous set that this set does not produce (another run's logs
+      and figures: ``metrics.json``, ``table.md``, ``CONTROLLER.npz``, ``fig*.png``) are
+      removed, and the marker is removed last. Only renames happen between the marker's
+      writing and its removal (milliseconds); a kill there leaves the folder marked incomplete
+      (:func:`check_complete`), never a silent mix. Nothing else in the folder is touched.
+
+    Raises:
+        OutputError: ``out_dir`` cannot be written (checked before anything is drawn).
     """
     from exopin import figures
+    from exopin.cli import check_output_dir
 
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    logs = [out / f"{name}.npz" for name in comparison.logs]
-    saving = []
-    for path, log in zip(logs, comparison.logs.values(), strict=True):
-        if pool is None:
-            log.save(path)
-        else:
-            saving.append(pool.submit(log.save, path))
-    drawing = []
-    if plots:
-        drawing = figures.submit_figures(
-            comparison.logs, out, comparison.scenario["trajectory"], pool
+    check_output_dir(out, create=False)
+    stage = _staging_dir(out)
+    try:
+        logs = [stage / f"{name}.npz" for name in comparison.logs]
+        saving = []
+        for path, log in zip(logs, comparison.logs.values(), strict=True):
+            if pool is None:
+                log.save(path)
+            else:
+                saving.append(pool.submit(log.save, path))
+        drawing = []
+        if plots:
+            drawing = figures.submit_figures(
+                comparison.logs, stage, comparison.scenario["trajectory"], pool
+            )
+        metrics, table = stage / "metrics.json", stage / "table.md"
+        results = comparison.to_json()
+        write_text_atomic(metrics, json.dumps(results, indent=2) + "\n")
+        joints = comparison.scenario["joint_names"]
+        marks = {name: f" {STOP_MARK}" for name in _first_stops(results)}
+        text = "\n".join(
+            figures.markdown_table(
+                comparison.metrics, joints, key, list(comparison.metrics), f"**{key}**", marks
+            )
+            for key in METRIC_KEYS
         )
-    metrics, table = out / "metrics.json", out / "table.md"
-    results = comparison.to_json()
-    write_text_atomic(metrics, json.dumps(results, indent=2) + "\n")
-    joints = comparison.scenario["joint_names"]
-    marks = {name: f" {STOP_MARK}" for name in _first_stops(results)}
-    text = "\n".join(
-        figures.markdown_table(
-            comparison.metrics, joints, key, list(comparison.metrics), f"**{key}**", marks
+        notes = stop_notes(results, upper=True)
+        if notes:  # under the tables: which runs were stopped, and what their numbers then mean
+            text += "\n**Safety stops**\n\n" + "".join(f"- {note}\n" for note in notes)
+        write_text_atomic(table, text)
+        for future in saving:
+            future.result()
+        staged = [*logs, metrics, table, *figures.wait_figures(drawing)]
+        names = [p.name for p in staged]
+        _commit(stage, out, names)
+    finally:
+        if stage.exists():
+            shutil.rmtree(stage, ignore_errors=True)
+    return [out / name for name in names]
+
+
+def check_complete(out_dir: str | Path) -> Path:
+    """Refuse an output directory whose set of files was being replaced when its writer died.
+
+    Raises:
+        OutputError: ``out_dir`` holds the :data:`INCOMPLETE_MARKER` of :func:`write_outputs`.
+    """
+    from exopin.errors import OutputError
+
+    out = Path(out_dir)
+    if (out / INCOMPLETE_MARKER).exists():
+        raise OutputError(
+            f"{str(out)!r} is incomplete: a run was stopped while replacing its files (it holds "
+            f"{INCOMPLETE_MARKER}); run it again to write a whole set"
         )
-        for key in METRIC_KEYS
+    return out
+
+
+#: The files of a previous output set that :func:`write_outputs` removes when its new set does
+#: not produce them (beside the controllers' ``NAME.npz`` logs).
+_SET_FILES = ("metrics.json", "table.md")
+
+
+def _previous_set(out: Path) -> list[str]:
+    """The files of ``out`` that a comparison's output set consists of."""
+    from exopin.scenario import CONTROLLER_NAMES
+
+    logs = {f"{name}.npz" for name in CONTROLLER_NAMES}
+    return sorted(
+        p.name
+        for p in out.iterdir()
+        if p.is_file()
+        and (
+            p.name in _SET_FILES
+            or p.name in logs
+            or (p.name.startswith("fig") and p.suffix == ".png")
+        )
     )
-    notes = stop_notes(results, upper=True)
-    if notes:  # under the tables: which runs were stopped, and what their numbers then mean
-        text += "\n**Safety stops**\n\n" + "".join(f"- {note}\n" for note in notes)
-    write_text_atomic(table, text)
-    for future in saving:
-        future.result()
-    return [*logs, metrics, table, *figures.wait_figures(drawing)]
+
+
+def _staging_dir(out: Path) -> Path:
+    """A new staging folder beside ``out`` (inside it if its parent cannot be written).
+
+    Staging folders left by a process that no longer runs (killed while writing) are removed.
+    """
+    import tempfile
+
+    absolute = Path(os.path.abspath(out))
+    parent = absolute.parent
+    prefix = f".{absolute.name or 'out'}.incoming-"
+    for old in parent.glob(prefix + "*"):
+        pid = old.name[len(prefix) :].split("-")[0]
+        if old.is_dir() and pid.isdigit() and not _alive(int(pid)):
+            shutil.rmtree(old, ignore_errors=True)
+    parent.mkdir(parents=True, exist_ok=True)
+    try:
+        return Path(tempfile.mkdtemp(prefix=f"{prefix}{os.getpid()}-", dir=parent))
+    except OSError:
+        out.mkdir(parents=True, exist_ok=True)
+        return Path(tempfile.mkdtemp(prefix=f".incoming-{os.getpid()}-", dir=out))
+
+
+def _alive(pid: int) -> bool:
+    """True if process ``pid`` exists."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:  # exists, owned by another user
+        return True
+    return True
+
+
+def _commit(stage: Path, out: Path, names: Sequence[str]) -> None:
+    """Put the staged files ``names`` in place of ``out``'s set (:func:`write_outputs`)."""
+    from exopin.cli import write_text_atomic as write
+
+    umask = os.umask(0)
+    os.umask(umask)
+    stage.chmod(0o777 & ~umask)  # mkdtemp makes it private; an output folder gets the usual mode
+    if not out.exists() and stage.parent == Path(os.path.abspath(out)).parent:
+        os.rename(stage, out)  # one atomic step: the whole set appears at once
+        return
+    marker = out / INCOMPLETE_MARKER
+    write(marker, json.dumps({"writer": os.getpid(), "files": list(names)}, indent=1) + "\n")
+    stale = [name for name in _previous_set(out) if name not in set(names)]
+    for name in names:
+        os.replace(stage / name, out / name)
+    for name in stale:
+        (out / name).unlink(missing_ok=True)
+    marker.unlink()

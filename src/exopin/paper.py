@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 
 from exopin.cli import write_text_atomic
+from exopin.errors import ConfigError
 from exopin.experiment import format_table, submit_comparison, worker_pool, write_outputs
 from exopin.figures import markdown_table
 from exopin.scenario import CONTROLLER_NAMES
@@ -30,8 +31,19 @@ def reproduce(
 
     The fourteen runs, the figures and the log files share one pool of ``workers`` processes
     (default one per core): the second trajectory's runs start as soon as a worker is free.
+
+    Raises:
+        ConfigError: the runs are not longer than one gait cycle (nothing is run or written).
     """
     out = Path(out_dir)
+    sc = config["scenario"]
+    duration, period = float(sc["duration"]), float(sc.get("period", 1.1))
+    if not duration > period:  # Table 2 and the verdicts are "after the first cycle": empty
+        raise ConfigError(
+            f"scenario.duration = {duration:g} s is not longer than one gait cycle "
+            f"(T = {period:g} s): the paper's metrics (Table 2, the verdicts) are taken after "
+            f"the first cycle and would be empty; give --duration of at least {2 * period:g} s"
+        )
     sections = []
     configs = {}
     for trajectory in TRAJECTORIES:

@@ -74,6 +74,9 @@ class World:
         actuator: delay and torque lag between command and joint, or None.
         friction: ``(viscous, coulomb, v_eps)`` joint friction in the plant, or None.
         log_impedance: log ξ, ξ̇, the measured τ_e and the tank of an impedance controller.
+        observer_velocity0: the observer's initial velocity estimate ẑ2(0) [rad/s], shape (n,),
+            or None for θ̇_d(0), the warm start (``[observer] initial_estimate``; ẑ1(0) is always
+            the first measurement and ẑ3(0) = 0).
     """
 
     robot: Robot
@@ -102,6 +105,7 @@ class World:
     actuator: Actuator | None = None
     friction: tuple | None = None
     log_impedance: bool = False
+    observer_velocity0: np.ndarray | None = None
 
 
 def run(world: World, controller: Controller) -> RunLog:
@@ -203,9 +207,11 @@ def run(world: World, controller: Controller) -> RunLog:
         imp_logs = {key: np.empty((K, n)) for key in ("xi", "xi_dot", "tau_e_meas")}
         imp_logs["tank_energy"] = np.empty(K)
         log_xi, log_xid, log_tem, log_tank = imp_logs.values()
-    # Warm start: the observer begins at the first measurement with the reference's velocity,
-    # the best prior a controller has when it engages on a leg already moving along θ_d.
-    observer.reset(q_meas, world.qd_d[0])  # θ̇_d(0) = θ̇_ref(0): the blend has ḃ(0) = 0
+    # Warm start (the default): the observer begins at the first measurement with the reference's
+    # velocity, the best prior a controller has when it engages on a leg already moving along θ_d;
+    # [observer] initial_estimate / initial_velocity_offset start ẑ2 elsewhere (world.py).
+    start = world.qd_d[0] if world.observer_velocity0 is None else world.observer_velocity0
+    observer.reset(q_meas, start)  # θ̇_d(0) = θ̇_ref(0): the blend has ḃ(0) = 0
     z1, z2, z3 = observer.z1, observer.z2, observer.z3
     limit = world.divergence_limit
     limit2 = limit * limit
@@ -226,10 +232,7 @@ def run(world: World, controller: Controller) -> RunLog:
             log_passive[k] = plant.q[robot.passive_index]
         if not q.dot(q) < limit2:  # also catches NaN: a comparison with NaN is False
             raise SimulationDiverged(
-                controller.name,
-                float(times[k]),
-                f"joint angles {np.round(q, 3).tolist()} rad left ‖θ‖ < {limit} rad; "
-                "lower the gains or the uncertainty, or check the reference",
+                controller.name, float(times[k]), _divergence_detail(world, q, limit)
             )
         tau_e = torque_at(k, q, v)
         measure(q, k)
@@ -299,6 +302,42 @@ def run(world: World, controller: Controller) -> RunLog:
         events=events,
         **log,
     )
+
+
+def _divergence_detail(world: World, q: np.ndarray, limit: float) -> str:
+    """What ran away, and the likely cause: the reference itself when it is out of range.
+
+    A reference beyond ‖θ‖ < ``limit`` or outside the joints' range of motion (the motion
+    limits', else the URDF's) by more than the motion-limit band would send any controller
+    there: the message then blames the reference, not the gains.
+    """
+    detail = f"joint angles {np.round(q, 3).tolist()} rad left ‖θ‖ < {limit} rad"
+    q_d = world.q_d
+    limits = world.motion_limits
+    if limits is not None:
+        lower, upper, band = limits.lower, limits.upper, limits.band
+    else:
+        lower, upper, band = world.robot.lower_limits, world.robot.upper_limits, np.radians(5.0)
+    excess = np.maximum(q_d - upper, lower - q_d)  # (K, n): > 0 outside the range
+    worst = np.unravel_index(int(np.argmax(excess)), excess.shape)
+    norm = np.sqrt(np.einsum("ij,ij->i", q_d, q_d))
+    if excess[worst] > band or norm.max() >= limit:
+        k, j = (int(i) for i in worst)
+        if norm.max() >= limit and not excess[worst] > band:
+            k = int(np.argmax(norm))
+            why = f"‖θ_d‖ reaches {norm[k]:.3g} rad at t = {world.t[k]:.3f} s, beyond {limit} rad"
+        else:
+            why = (
+                f"θ_d of {world.robot.joint_names[j]} reaches {q_d[k, j]:.3g} rad at "
+                f"t = {world.t[k]:.3f} s, {excess[k, j]:.3g} rad outside its range of motion "
+                f"[{lower[j]:.3g}, {upper[j]:.3g}] rad"
+            )
+        return (
+            f"{detail}; the reference itself is implausible ({why}): fix the reference (its "
+            "units, degrees not radians, or the [trajectory.mapping] sign and offset_deg), not "
+            "the gains"
+        )
+    return f"{detail}; lower the gains or the uncertainty, or check the reference"
 
 
 def _loggable(controller: Controller) -> dict[str, object]:

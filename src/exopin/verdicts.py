@@ -112,7 +112,9 @@ def judge(metrics: Metrics, velocity_rms: Sequence[float] | None = None) -> list
             )
         )
     claim = "the observer converges (RMS velocity error < 5 % of RMS θ̇_d)"
-    if "imp-asmc" in metrics and velocity_rms is not None:
+    if velocity_rms is not None and not all(np.isfinite(v) and v > 0 for v in velocity_rms):
+        out.append(Verdict(claim, None, "no RMS θ̇_d: the run is not longer than one gait cycle"))
+    elif "imp-asmc" in metrics and velocity_rms is not None:
         err = metrics["imp-asmc"]["observer_rms_velocity_error"]
         rel = [e / v for e, v in zip(err, velocity_rms, strict=True)]
         out.append(

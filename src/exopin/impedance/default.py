@@ -5,8 +5,11 @@ targets of :mod:`.targets` (schedule by joint role, else by name), or those of t
 ``[impedance]`` table, designed at the run's gait period, certified, and cached under the user's
 cache directory (``$EXOPIN_CACHE_DIR``, else ``$XDG_CACHE_HOME/exopin``, else ``~/.cache/exopin``)
 in a file keyed by a hash of everything that determines it. A cached file is certified again when
-loaded (never trusted); a missing, unreadable or stale file is designed again. A design that fails
-its certificate is never returned.
+loaded (never trusted), and it carries the sha256 of its payload (``sha256``, see
+:func:`exopin.impedance.result.payload_digest`) that is checked first: a missing file is designed
+quietly; a damaged one (unreadable, truncated, checksum mismatch, failing its certificate) is
+designed again with a warning (one ``warning:`` line on stderr from a script) and replaced, never
+an error. A design that fails its certificate is never returned.
 """
 
 from __future__ import annotations
@@ -14,6 +17,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import replace
 from pathlib import Path
@@ -25,7 +29,8 @@ from exopin.impedance.search import design_impedance
 from exopin.impedance.targets import ImpedanceTargets, schedule_rules
 
 #: Bump when the default targets or the design method change, to invalidate caches.
-DEFAULT_VERSION = 1
+#: (2: cache entries carry a payload checksum; those of version 1 have none and are not read.)
+DEFAULT_VERSION = 2
 
 
 def cache_dir() -> Path:
@@ -98,12 +103,16 @@ def default_design(
     targets, s = _config(joint_names, period, config, rules)
     key = default_key(joint_names, period, config, rules)
     path = cache_dir() / f"impedance-default-{key}.npz"
-    if cache and path.is_file():
+    if cache and (path.exists() or path.is_symlink()):
         try:
-            design = load_design(path, period, joint_names=joint_names)
+            design = load_design(path, period, joint_names=joint_names, require_checksum=True)
             return replace(design, targets=targets)
-        except ExopinError:
-            pass  # stale or damaged: design again below
+        except ExopinError as exc:  # damaged: say so, design again below and replace it
+            message = " ".join(str(exc).split()).split("; design it again")[0]  # (we do)
+            warnings.warn(
+                f"the cached default impedance is damaged, designing it again: {message}",
+                stacklevel=1,
+            )
     design = design_impedance(
         targets, s.period, alpha=s.alpha, conditions=s.conditions, grid=s.grid,
         n_basis=s.knots, margins=s.margins, design_factor=s.design_factor,
@@ -116,7 +125,7 @@ def default_design(
         )
     if cache:
         try:
-            design.save(path)
+            design.save(path)  # atomically, with its checksum; replaces a damaged entry
         except OSError:
             pass  # a read-only cache only costs a new design next time
     return design

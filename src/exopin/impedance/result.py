@@ -33,6 +33,7 @@ key                                    content
 ``grid``, ``dense_factor``             design grid size, certification grid factor
 ``design_factor``, ``objective``       margin factor used on the design grid; objective value
 ``compile_s``, ``solve_s``             timings [s]
+``sha256``                             sha256 of every other array (:func:`payload_digest`)
 =====================================  ==========================================================
 
 A profile is a function of phase, so it can be used at any gait period, but its certificate holds
@@ -42,25 +43,34 @@ period, and :func:`load_design` refuses a file whose profile fails at the run's 
 
 from __future__ import annotations
 
+import hashlib
+import json
 import os
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 
 from exopin.cli import atomic_path
-from exopin.errors import ImpedanceError, UncertifiedImpedance
+from exopin.errors import ExopinError, ImpedanceError, UncertifiedImpedance
 from exopin.impedance.certificate import Certificate, best_alpha, certify, dense_phase
 from exopin.impedance.conditions import Margins
 from exopin.impedance.profiles import BASIS_NAME, ImpedanceProfile, PeriodicMatrixProfile
 from exopin.impedance.targets import PROFILE_NAMES, ImpedanceTargets
 
 FORMAT = "exopin-impedance/1"
+#: The key of the payload checksum (:func:`payload_digest`), written by :meth:`ImpedanceDesign.save`
+#: and verified by :meth:`ImpedanceDesign.load` when present (files written before it have none).
+CHECKSUM_KEY = "sha256"
 _REQUIRED = (
     "format", "period", "alpha", "conditions", "joint_names", "basis",
     "coef_Md", "coef_Cd", "coef_Kd", "grid", "dense_factor", "eps_32", "eps_33", "mu_min",
     "t", "Md", "dMd", "ddMd", "Cd", "dCd", "Kd", "dKd",
+)  # fmt: skip
+_SCALARS = ("period", "alpha", "grid", "dense_factor", "eps_32", "eps_33", "mu_min")
+_ARRAYS = (
+    "t", "Md", "dMd", "ddMd", "Cd", "dCd", "Kd", "dKd", "coef_Md", "coef_Cd", "coef_Kd",
 )  # fmt: skip
 
 
@@ -210,60 +220,211 @@ class ImpedanceDesign:
                 + "; ".join(self.certificate.failures())
             )
         arrays = self.arrays()
+        arrays[CHECKSUM_KEY] = np.array(payload_digest(arrays))
         with atomic_path(path) as tmp, open(tmp, "wb") as handle:
             np.savez(handle, **arrays)
         return Path(path)
 
     @classmethod
-    def load(cls, path: str | os.PathLike[str]) -> ImpedanceDesign:
-        """Read a ``.npz`` file and redo its certificate at the stored period (never trusted)."""
+    def load(cls, path: str | os.PathLike[str], require_checksum: bool = False) -> ImpedanceDesign:
+        """Read a ``.npz`` file and redo its certificate at the stored period (never trusted).
+
+        Every array is checked before it is used: a file that is truncated, empty, not a ``.npz``,
+        holds arrays of the wrong type or shape, non-finite numbers, samples that do not match
+        its spline coefficients, or a :data:`CHECKSUM_KEY` that does not match its contents, is
+        refused with one line naming the file and what is wrong.
+
+        Args:
+            path: the ``.npz`` file.
+            require_checksum: refuse a file without a :data:`CHECKSUM_KEY` (the default-design
+                cache does; files written before the checksum existed have none).
+
+        Raises:
+            ImpedanceError: the file is missing, unreadable, damaged or not an impedance file.
+        """
         path = Path(path)
+        if path.is_dir():
+            raise ImpedanceError(f"impedance file {str(path)!r} is a folder; give a .npz file")
         if not path.is_file():
             raise ImpedanceError(f"impedance file {str(path)!r} does not exist")
+        arrays = read_arrays(path)
+        if require_checksum and CHECKSUM_KEY not in arrays:
+            raise ImpedanceError(f"impedance file {str(path)!r} has no {CHECKSUM_KEY} checksum")
         try:
-            with np.load(path, allow_pickle=False) as data:
-                arrays = {k: data[k] for k in data.files}
-        except (OSError, ValueError) as exc:
-            raise ImpedanceError(f"cannot read impedance file {str(path)!r}: {exc}") from exc
+            return cls._from_arrays(arrays, path)
+        except ImpedanceError as exc:
+            if repr(str(path)) in str(exc):
+                raise
+            raise ImpedanceError(f"impedance file {str(path)!r} is not valid: {exc}") from exc
+        except (ExopinError, ValueError, TypeError, IndexError, KeyError, ArithmeticError) as exc:
+            raise ImpedanceError(
+                f"impedance file {str(path)!r} is damaged ({_brief(exc)}); design it again with "
+                "scripts/design_impedance.py"
+            ) from exc
+
+    @classmethod
+    def _from_arrays(cls, arrays: dict[str, np.ndarray], path: Path) -> ImpedanceDesign:
+        """The design of a file's arrays (:meth:`load`), every array checked first."""
+        where = repr(str(path))
         missing = [k for k in _REQUIRED if k not in arrays]
         if missing or str(arrays.get("format")) != FORMAT or str(arrays["basis"]) != BASIS_NAME:
             raise ImpedanceError(
-                f"{str(path)!r} is not an {FORMAT} impedance file (missing: "
+                f"{where} is not an {FORMAT} impedance file (missing: "
                 f"{', '.join(missing) or 'none'}; format {arrays.get('format')!s}); write it with "
                 "scripts/design_impedance.py"
             )
+        for key in _SCALARS:
+            value = arrays[key]
+            if value.shape != () or value.dtype.kind not in "biuf" or not np.isfinite(value):
+                raise ImpedanceError(
+                    f"impedance file {where} is damaged: {key} must be one finite number, got "
+                    f"{_show(value)}"
+                )
+        for key in _ARRAYS:
+            value = arrays[key]
+            if value.dtype.kind not in "iuf" or value.size == 0:
+                raise ImpedanceError(
+                    f"impedance file {where} is damaged: {key} must be a numeric array, got "
+                    f"{value.dtype} of shape {value.shape}"
+                )
+            bad = int(np.size(value) - np.count_nonzero(np.isfinite(value)))
+            if bad:
+                raise ImpedanceError(
+                    f"impedance file {where} is damaged: {key} holds {bad} NaN or infinite "
+                    "value(s); design it again with scripts/design_impedance.py"
+                )
+        for key in ("grid", "dense_factor"):
+            if float(arrays[key]) != int(arrays[key]) or int(arrays[key]) < 1:
+                raise ImpedanceError(
+                    f"impedance file {where} is damaged: {key} must be a positive integer, got "
+                    f"{_show(arrays[key])}"
+                )
+        period, grid = float(arrays["period"]), int(arrays["grid"])
+        dense = int(arrays["dense_factor"])
+        if arrays["t"].shape != (grid * dense,):
+            raise ImpedanceError(
+                f"impedance file {where} is damaged: t has shape {arrays['t'].shape}, not "
+                f"({grid * dense},) for grid {grid} and dense_factor {dense}"
+            )
+        if arrays["joint_names"].dtype.kind != "U" or arrays["joint_names"].ndim != 1:
+            raise ImpedanceError(
+                f"impedance file {where} is damaged: joint_names must be a list of names, got "
+                f"{_show(arrays['joint_names'])}"
+            )
         names = tuple(str(j) for j in arrays["joint_names"])
+        n = len(names)
+        for key in ("coef_Md", "coef_Cd", "coef_Kd"):
+            if arrays[key].ndim != 3 or arrays[key].shape[1:] != (n, n):
+                raise ImpedanceError(
+                    f"impedance file {where} is damaged: {key} has shape {arrays[key].shape}, not "
+                    f"(m, {n}, {n}) for its {n} joint(s)"
+                )
         mats = {
             name: PeriodicMatrixProfile(arrays["coef_" + name.replace("_", "")], name)
             for name in PROFILE_NAMES
         }
         profile = ImpedanceProfile(mats["M_d"], mats["C_d"], mats["K_d"], names)
-        period, grid = float(arrays["period"]), int(arrays["grid"])
-        dense = int(arrays["dense_factor"])
         samples = profile.evaluate(arrays["t"], period)
         for key, value in samples._asdict().items():
             stored = arrays[key]
             scale = max(float(np.abs(value).max()), 1.0)
             if stored.shape != value.shape or np.abs(stored - value).max() > 1e-8 * scale:
                 raise ImpedanceError(
-                    f"impedance file {str(path)!r} is inconsistent: its {key} samples do not "
+                    f"impedance file {where} is inconsistent: its {key} samples do not "
                     "match its spline coefficients; design it again"
                 )
+        if CHECKSUM_KEY in arrays and str(arrays[CHECKSUM_KEY]) != payload_digest(arrays):
+            raise ImpedanceError(
+                f"impedance file {where} is damaged: its {CHECKSUM_KEY} checksum does not match "
+                "its contents; design it again with scripts/design_impedance.py"
+            )
         margins = Margins(float(arrays["eps_32"]), float(arrays["eps_33"]), float(arrays["mu_min"]))
         alpha, conditions = float(arrays["alpha"]), str(arrays["conditions"])
         cert = certify(profile, period, alpha, margins, conditions, grid, dense)
         timings = {k: float(arrays[k]) for k in ("compile_s", "solve_s") if k in arrays}
         return cls(
             profile, alpha, conditions, cert, period, grid, dense, margins,
-            float(arrays.get("design_factor", np.nan)), float(arrays.get("objective", np.nan)),
-            timings,
+            _number(arrays.get("design_factor")), _number(arrays.get("objective")), timings,
         )  # fmt: skip
+
+
+def payload_digest(arrays: Mapping[str, np.ndarray]) -> str:
+    """The sha256 (hex) of a file's arrays, every one but :data:`CHECKSUM_KEY`.
+
+    Each array enters by its name, dtype, shape and bytes, in sorted order of names, so the
+    digest does not depend on the order in the file or on the zip container.
+    """
+    digest = hashlib.sha256()
+    for key in sorted(k for k in arrays if k != CHECKSUM_KEY):
+        value = np.ascontiguousarray(arrays[key])
+        digest.update(json.dumps([key, value.dtype.str, list(value.shape)]).encode())
+        digest.update(value.tobytes())
+    return digest.hexdigest()
+
+
+def read_arrays(path: str | os.PathLike[str]) -> dict[str, np.ndarray]:
+    """Every array of a ``.npz`` file (no pickles), read completely.
+
+    Raises:
+        ImpedanceError: the file cannot be read, is empty, is not a ``.npz`` (zip) archive, is
+            truncated, or one of its members is corrupt (the archive's CRC).
+    """
+    path = Path(path)
+    where = repr(str(path))
+    advice = "design it again with scripts/design_impedance.py"
+    try:
+        with open(path, "rb") as handle:
+            head = handle.read(4)
+    except OSError as exc:
+        raise ImpedanceError(
+            f"cannot read impedance file {where}: {exc.strerror or _brief(exc)}"
+        ) from exc
+    if not head:
+        raise ImpedanceError(f"impedance file {where} is empty; {advice}")
+    if not head.startswith(b"PK"):
+        raise ImpedanceError(
+            f"impedance file {where} is not a .npz archive (no zip header); {advice}"
+        )
+    try:  # our own handle: np.load leaves its own open when the archive is corrupt
+        with open(path, "rb") as handle:
+            data = np.load(handle, allow_pickle=False)
+            if not isinstance(data, np.lib.npyio.NpzFile):  # pragma: no cover - PK: a zip
+                raise ValueError("not a .npz archive")
+            with data:
+                return {k: data[k] for k in data.files}
+    except Exception as exc:  # BadZipFile (truncated, CRC), zlib.error, EOFError, ValueError...
+        raise ImpedanceError(
+            f"impedance file {where} is truncated or corrupt ({_brief(exc)}); {advice}"
+        ) from exc
+
+
+def _brief(exc: BaseException) -> str:
+    """An exception as one short line: its type and the start of its message."""
+    text = " ".join(str(exc).split())
+    if len(text) > 160:
+        text = text[:157] + "..."
+    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
+
+
+def _show(value: np.ndarray) -> str:
+    """A stored value, briefly."""
+    text = " ".join(np.array2string(np.asarray(value), threshold=6).split())
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _number(value: np.ndarray | None) -> float:
+    """An optional scalar of the file as a float (NaN when absent or not a number)."""
+    try:
+        return float(value) if value is not None else float("nan")
+    except (TypeError, ValueError):
+        return float("nan")
 
 
 def load_design(
     path: str | os.PathLike[str],
     period: float | None = None,
     joint_names: Sequence[str] | None = None,
+    require_checksum: bool = False,
 ) -> ImpedanceDesign:
     """Load a design and certify it at the run's gait period T [s]; refuse it if that fails.
 
@@ -271,13 +432,14 @@ def load_design(
         path: the ``.npz`` file.
         period: the run's gait period [s] (default: the period stored in the file).
         joint_names: the robot's joints; the design must have the same, in the same order.
+        require_checksum: refuse a file without its payload checksum (:meth:`ImpedanceDesign.load`).
 
     Raises:
         ImpedanceError: the file is missing or not a valid impedance file.
         UncertifiedImpedance: the profile is not certified at that period, or it was designed
             for other joints.
     """
-    design = ImpedanceDesign.load(path)
+    design = ImpedanceDesign.load(path, require_checksum=require_checksum)
     if joint_names is not None and tuple(joint_names) != design.joint_names:
         raise UncertifiedImpedance(
             f"the impedance in {str(path)!r} was designed for joints "

@@ -28,6 +28,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from exopin.errors import TrajectoryError
+from exopin.reference.checks import check_table, check_units
 from exopin.reference.files import READERS, parse_mot, read_table
 from exopin.reference.mapping import MappingSpec, map_table
 from exopin.reference.normative import SCHWARTZ_SPEEDS, schwartz_table
@@ -152,10 +153,14 @@ def load_reference(
 
     Raises:
         TrajectoryError: for an unknown name, a missing or malformed file, a joint with no
-            column, or a non-positive period.
+            column, a non-positive period, a percent column written as a fraction or a table
+            covering part of a cycle (:mod:`exopin.reference.checks`, which also warns of hip
+            and knee samples that look like radians).
     """
     table = reference_table(source)
+    check_table(table)  # a fraction written as percent, a partial cycle
     degrees = map_table(table, joint_names, mapping, roles)
+    check_units(degrees, joint_names, table.source, roles)  # radians in degrees: a warning
     if harmonics is None and isinstance(source, str) and source.strip().lower() == "second":
         harmonics = SECOND_HARMONICS
     return GaitTrajectory(

@@ -121,7 +121,12 @@ def _tank(config: Mapping[str, Any]):
 
 
 def parse_controllers(spec: str | Sequence[str]) -> tuple[str, ...]:
-    """``"all"`` or a comma-separated list of names, checked."""
+    """``"all"`` or a comma-separated list of names, checked.
+
+    Raises:
+        ConfigError: an unknown name, no name, or a name given twice (refused, not merged: a
+            study would count its runs twice, and the user may have meant another controller).
+    """
     names = spec.split(",") if isinstance(spec, str) else list(spec)
     names = [s.strip().lower() for s in names if s.strip()]
     if names == ["all"]:
@@ -132,7 +137,12 @@ def parse_controllers(spec: str | Sequence[str]) -> tuple[str, ...]:
                 f"unknown controller {name!r}; choose from {', '.join(CONTROLLER_NAMES)} or 'all'"
             )
     require(bool(names), "no controller given; use --controller NAME[,NAME...] or all")
-    return tuple(dict.fromkeys(names))
+    twice = list(dict.fromkeys(n for n in names if names.count(n) > 1))
+    require(
+        not twice,
+        f"--controller gives {', '.join(twice)} twice; give each controller once",
+    )
+    return tuple(names)
 
 
 def uses_impedance(name: str) -> bool:

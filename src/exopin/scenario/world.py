@@ -22,6 +22,8 @@ from exopin.errors import ConfigError
 from exopin.observer import ExtendedStateObserver, nominal_b0
 from exopin.patient import ActivePatient, PassivePatient, PatientIntent, ResistingPatient
 from exopin.reference import GaitTrajectory
+from exopin.reference.checks import check_reference_range
+from exopin.resources import check_run, run_size
 from exopin.robot import Robot
 from exopin.safety import SafetySupervisor
 from exopin.scenario.controllers import scales_for
@@ -58,6 +60,8 @@ def build_world(
     require(duration > 0.0, f"scenario.duration = {duration} must be positive [s]")
     require(0.0 < dt <= 0.01, f"scenario.control_dt = {dt} must be in (0, 0.01] s")
     require(sc["plant_substeps"] >= 1, "scenario.plant_substeps must be >= 1")
+    # Refuse a run the memory (or the time bound) cannot hold, before tabulating anything.
+    check_run(run_size(config, n, reference.period))
     steps = int(round(duration / dt))
     require(steps >= 2, f"scenario.duration = {duration} s is shorter than two control periods")
     t = np.arange(steps) * dt
@@ -131,9 +135,11 @@ def build_world(
         return ExtendedStateObserver(b0, omega0, h, dt)
 
     make_observer()  # validate the observer's parameters now, not in the middle of a run
+    velocity0 = _observer_velocity0(obs, qd_d[0], joints)
 
     offset = np.radians(joints(sc["initial_offset_deg"], "scenario.initial_offset_deg"))
     limits, smooth, supervisor = _safety(config, robot, joints, size, scales.inertia)
+    check_reference_range(config, robot, reference, limits, supervisor)
     act = config.get("actuator", {})
     actuator = Actuator(n, dt, int(act.get("delay_ticks", 0)), float(act.get("bandwidth_hz", 0.0)))
     viscous = joints(act.get("viscous", 0.0), "actuator.viscous")
@@ -167,7 +173,35 @@ def build_world(
         supervisor=supervisor,
         actuator=None if actuator.identity else actuator,
         friction=friction,
+        observer_velocity0=velocity0,
     )
+
+
+#: The observer's starting estimates (``[observer] initial_estimate``): ẑ2(0) = θ̇_d(0) or 0.
+OBSERVER_STARTS = ("measured", "zero")
+
+
+def _observer_velocity0(obs: Mapping[str, Any], qd_d0: np.ndarray, joints) -> np.ndarray | None:
+    """The observer's ẑ2(0) [rad/s] of ``[observer]``, or None for the warm start θ̇_d(0).
+
+    ``"measured"`` without an offset is None, so the default run is the very same computation
+    as before the option existed (bit for bit); ``joints(value, key)`` expands a per-joint value.
+    """
+    start = str(obs.get("initial_estimate", "measured"))
+    require(
+        start in OBSERVER_STARTS,
+        f"observer.initial_estimate = {start!r} must be one of "
+        + ", ".join(repr(s) for s in OBSERVER_STARTS),
+    )
+    offset = joints(obs.get("initial_velocity_offset", 0.0), "observer.initial_velocity_offset")
+    require(
+        bool(np.all(np.isfinite(offset))),
+        f"observer.initial_velocity_offset = {offset.tolist()} must be finite [rad/s]",
+    )
+    if start == "measured" and not np.any(offset != 0.0):
+        return None
+    base = qd_d0 if start == "measured" else np.zeros_like(qd_d0)
+    return base + offset
 
 
 def _safety(config: Mapping[str, Any], robot: Robot, joints, size: np.ndarray, inertia: np.ndarray):

@@ -17,14 +17,82 @@ is a pure function of its :class:`~exopin.study.runs.RunSpec`.
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
 import multiprocessing
 import os
+import signal
+import sys
+import threading
+import time
+import warnings
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from typing import Any
 
-from exopin.config import require
 from exopin.errors import ConfigError
+from exopin.resources import cap_workers, check_workers
+
+#: How often a worker checks that its parent is alive [s] (where prctl is not available).
+WATCHDOG_S = 0.5
+_PR_SET_PDEATHSIG = 1
+
+
+def init_worker(parent: int) -> None:
+    """Initialise a pool worker: it ends with its parent and leaves shutdown to the parent.
+
+    - SIGTERM gets its default action (a forked worker inherits the parent's handler, which
+      raises in the parent so that its pool is stopped; in a worker it would only fail the run);
+    - SIGINT is ignored (Ctrl-C reaches every process of the terminal's group: the parent stops
+      the pool and terminates its workers, which would otherwise each print a traceback);
+    - on Linux, ``prctl(PR_SET_PDEATHSIG, SIGTERM)`` has the kernel send SIGTERM to the worker
+      when its parent dies, even by SIGKILL; everywhere, a watchdog thread checks
+      ``os.getppid()`` every :data:`WATCHDOG_S` s and exits when the parent is gone (an orphan is
+      re-parented), so no worker outlives its study holding memory and the caller's stdout;
+    - the reference plausibility warnings are not repeated (the parent printed them).
+
+    Args:
+        parent: the parent's process id (``os.getpid()`` where the pool was made).
+    """
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if sys.platform.startswith("linux"):
+        with contextlib.suppress(OSError, AttributeError):
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(_PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0)
+    if os.getppid() != parent:  # the parent died before prctl took effect
+        os._exit(1)
+
+    def watch() -> None:
+        while True:
+            time.sleep(WATCHDOG_S)
+            if os.getppid() != parent:
+                os._exit(1)
+
+    threading.Thread(target=watch, name="exopin-parent-watchdog", daemon=True).start()
+    from exopin.reference.checks import ReferenceWarning
+
+    warnings.simplefilter("ignore", ReferenceWarning)
+
+
+def stop_pool(pool: ProcessPoolExecutor) -> None:
+    """Cancel the queued work of ``pool``, terminate its workers (running runs too), and wait.
+
+    For an interrupted caller (an exception, Ctrl-C, SIGTERM): ``shutdown(wait=True)`` alone
+    would wait for every running run to finish.
+    """
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for process in processes:
+        with contextlib.suppress(Exception):
+            if process.is_alive():
+                process.terminate()
+    for process in processes:
+        with contextlib.suppress(Exception):
+            process.join(timeout=5)
+            if process.is_alive():
+                process.kill()
+                process.join(timeout=5)
 
 
 class Backend:
@@ -64,7 +132,10 @@ class PoolBackend(Backend):
     def __init__(self, workers: int):
         self.workers = int(workers)
         self._pool = ProcessPoolExecutor(
-            max_workers=self.workers, mp_context=multiprocessing.get_context("spawn")
+            max_workers=self.workers,
+            mp_context=multiprocessing.get_context("spawn"),
+            initializer=init_worker,
+            initargs=(os.getpid(),),
         )
 
     def map_unordered(self, fn, items):
@@ -83,6 +154,16 @@ class PoolBackend(Backend):
     def close(self) -> None:
         """Stop the pool (queued runs are cancelled)."""
         self._pool.shutdown(wait=True, cancel_futures=True)
+
+    def terminate(self) -> None:
+        """Stop the pool now: queued runs are cancelled and running ones killed."""
+        stop_pool(self._pool)
+
+    def __exit__(self, exc_type, *exc) -> None:
+        if exc_type is None:
+            self.close()
+        else:  # interrupted (an error, Ctrl-C, SIGTERM): do not wait for the running runs
+            self.terminate()
 
 
 class DaskBackend(Backend):
@@ -142,13 +223,19 @@ def open_backend(workers: int | None = None, scheduler: str | None = None) -> Ba
     """The backend for ``--workers`` and ``--scheduler``.
 
     Args:
-        workers: processes on this machine (default: one per core); with ``scheduler="local"``
-            the size of the local Dask cluster. Ignored for an existing cluster.
+        workers: processes on this machine (default: one per core, at most the cores:
+            :func:`exopin.resources.cap_workers`); with ``scheduler="local"`` the size of the
+            local Dask cluster. Ignored for an existing cluster (but still must be >= 1).
         scheduler: a Dask scheduler address, ``"local"``, or None for this machine.
+
+    Raises:
+        ConfigError: ``workers`` is not a whole number >= 1, or the scheduler cannot be reached.
     """
-    if workers is not None:
-        require(int(workers) >= 1, f"--workers must be at least 1, got {workers}")
     if scheduler:
+        if scheduler == "local":
+            workers = cap_workers(workers)  # a local cluster shares this machine's cores
+        elif workers is not None:
+            check_workers(workers)
         return DaskBackend(scheduler, workers)
-    workers = int(workers or os.cpu_count() or 1)
+    workers = cap_workers(workers)
     return InlineBackend() if workers == 1 else PoolBackend(workers)
