@@ -1,13 +1,21 @@
 #!/usr/bin/env python
 """Regenerate the gallery in viz/: Fig 3, 5, 6 and Table 2 of the shipped default comparison, and
-the recorded Meshcat animation of IMP-ASMC on the natural gait, indexed by viz/README.md.
+the recorded Meshcat animation of IMP-ASMC on the natural gait, indexed by viz/README.md; and the
+README's tables of the longer studies: robustness_<gait>.md from the robustness study's
+summary.json, safety_realism.md from the safety report's JSON (each kept as it is if its source is
+not there).
 
 Runs all seven controllers on the shipped defaults (natural gait, 10 s, seed 1; about a minute per
-core), or reuses a comparison already written by scripts/simulate.py with --from DIR.
+core), or reuses a comparison already written by scripts/simulate.py with --from DIR. Records in
+viz/provenance.json the commit and source hash each file was produced with (for a study's table:
+those its summary records), so that `python scripts/sync_readme.py --stale` can flag stale ones.
+The paper reproduction's tables (table2.md, paper_*.md) are written by
+`scripts/reproduce_paper.py --gallery viz`.
 
 Examples:
     python scripts/make_gallery.py                         # run, write results/gallery and viz/
     python scripts/make_gallery.py --from results          # reuse results/ (all seven controllers)
+    python scripts/make_gallery.py --tables-only           # only the studies' tables (no runs)
 """
 
 from __future__ import annotations
@@ -30,6 +38,9 @@ FIGURES = {
     "IMP-SMC vs SMC)",
 }
 ANIMATION = "imp-asmc_natural.html"
+#: The studies' tables (:func:`study_tables`) and the gallery's manifest of provenance.
+STUDY_TABLES = ("robustness_natural.md", "robustness_second.md", "safety_realism.md")
+MANIFEST = "provenance.json"
 
 
 def main(argv=None) -> int:
@@ -40,15 +51,36 @@ def main(argv=None) -> int:
     p.add_argument("--results", default="results/gallery", help="where new runs are written")
     p.add_argument("--out", default="viz", help="the gallery folder (default viz/)")
     p.add_argument("--workers", type=int, help="processes (default: one per core)")
+    p.add_argument(
+        "--robustness",
+        default="results/robustness",
+        help="the robustness study whose summary.json gives robustness_<gait>.md "
+        "(default results/robustness)",
+    )
+    p.add_argument(
+        "--safety",
+        default="results/safety.json",
+        help="the safety report (scripts/safety_report.py --json) that gives safety_realism.md "
+        "(default results/safety.json)",
+    )
+    p.add_argument(
+        "--tables-only",
+        action="store_true",
+        help="only regenerate the studies' tables (no runs, figures or animation)",
+    )
     args = p.parse_args(argv)
     from exopin.cli import check_output_dir, check_output_file
 
     # Every output is checked before the runs: --results (unless reused), --out and its files.
-    if not args.source:
+    if not args.source and not args.tables_only:
         check_output_dir(args.results, create=False, option="--results")
     check_output_dir(args.out, create=False)
-    for name in (*FIGURES, ANIMATION, "table2.md", "README.md"):
+    names = () if args.tables_only else (*FIGURES, ANIMATION, "README.md")
+    for name in (*names, *STUDY_TABLES, MANIFEST):
         check_output_file(Path(args.out) / name)
+    if args.tables_only:
+        study_tables(args)
+        return 0
 
     from exopin import figures, viz
     from exopin.cli import atomic_path, write_text_atomic
@@ -58,6 +90,7 @@ def main(argv=None) -> int:
     from exopin.log import RunLog
     from exopin.metrics import compute_metrics
     from exopin.paper import TABLE2_CONTROLLERS
+    from exopin.readme import provenance, record_provenance
     from exopin.scenario import CONTROLLER_NAMES, build_robot
 
     start = time.perf_counter()
@@ -110,9 +143,13 @@ def main(argv=None) -> int:
             "Against the therapist's θ_d (natural gait) [deg]",
         )
     )
-    write_text_atomic(out / "table2.md", table2)
     html = viz.record_html(out / ANIMATION, robot, {"imp-asmc": logs["imp-asmc"]})
     write_text_atomic(out / "README.md", readme(scenario, table2, html.stat().st_size))
+    if args.source:  # made from another run's logs: what produced them is not known here
+        record_provenance(out, [*FIGURES, ANIMATION, "README.md"], None, str(results))
+    else:
+        record_provenance(out, [*FIGURES, ANIMATION, "README.md"], provenance(sys.argv))
+    study_tables(args)
     total = sum(f.stat().st_size for f in out.iterdir() if f.is_file())
     print(f"wrote {out}/ ({total / 1e6:.1f} MB) in {time.perf_counter() - start:.0f} s:")
     for f in sorted(out.iterdir()):
@@ -158,8 +195,55 @@ def readme(scenario: dict, table2: str, html_bytes: int) -> str:
     ]
     for name, caption in FIGURES.items():
         lines += [f"**{caption}**", "", f"![{caption}]({name})", ""]
-    lines += ["## Table 2", "", table2, "(also in [`table2.md`](table2.md))", ""]
+    lines += [
+        "## Table 2",
+        "",
+        table2,
+        "(the paper reproduction's, with the paper's law: [`table2.md`](table2.md), and the "
+        "README's tables of both gaits [`paper_natural.md`](paper_natural.md), "
+        "[`paper_second.md`](paper_second.md), written by `python scripts/reproduce_paper.py "
+        "--out results/paper --gallery viz`)",
+        "",
+    ]
     return "\n".join(lines)
+
+
+def study_tables(args: argparse.Namespace) -> None:
+    """Write the README's tables of the robustness study and the safety report, if present."""
+    from exopin.cli import write_text_atomic
+    from exopin.errors import ExopinError
+    from exopin.readme import realism_table, record_provenance, robustness_table
+
+    out = Path(args.out)
+    summary_path = Path(args.robustness) / "summary.json"
+    if summary_path.is_file():
+        summary = _load_json(summary_path, ExopinError)
+        names = []
+        for trajectory in summary.get("statistics", {}):
+            name = f"robustness_{trajectory}.md"
+            write_text_atomic(out / name, robustness_table(summary, trajectory))
+            names.append(name)
+        record_provenance(out, names, summary.get("provenance"), summary_path.as_posix())
+        print(f"wrote {', '.join(names)} from {summary_path}")
+    else:
+        print(f"kept the robustness tables: {summary_path} does not exist", file=sys.stderr)
+    safety_path = Path(args.safety)
+    if safety_path.is_file():
+        safety = _load_json(safety_path, ExopinError)
+        write_text_atomic(out / "safety_realism.md", realism_table(safety))
+        record_provenance(
+            out, ["safety_realism.md"], safety.get("provenance"), safety_path.as_posix()
+        )
+        print(f"wrote safety_realism.md from {safety_path}")
+    else:
+        print(f"kept safety_realism.md: {safety_path} does not exist", file=sys.stderr)
+
+
+def _load_json(path: Path, error: type[Exception]) -> dict:
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except json.JSONDecodeError as exc:
+        raise error(f"{path} is not valid JSON ({exc.msg}, line {exc.lineno})") from exc
 
 
 if __name__ == "__main__":

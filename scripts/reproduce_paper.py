@@ -2,11 +2,15 @@
 """Reproduce the paper's experiment: all seven controllers on both trajectories, figures, Table 2.
 
 Writes DIR/natural/ and DIR/second/ (metrics.json, logs, figures: Fig 3-6 on the natural gait,
-Fig 7 on the second), DIR/table2.md (the average errors of IMP-ASMC, IMP-SMC, IMP-CTC and ASTSM)
-and DIR/verdicts.md, and prints the verdict on each of the paper's claims.
+Fig 7 on the second), DIR/report.md, and the compact outputs the README includes: DIR/table2.md
+(the average errors of IMP-ASMC, IMP-SMC, IMP-CTC and ASTSM), DIR/paper_natural.md and
+DIR/paper_second.md (the README's table of each gait) and DIR/paper_metrics.json (every metric,
+rounded); with --gallery viz also into viz/, where they are committed (CI regenerates them and
+compares). Prints the verdict on each of the paper's claims.
 
-Example:
+Examples:
     python scripts/reproduce_paper.py --out results/paper --seed 1
+    python scripts/reproduce_paper.py --out results/paper --gallery viz   # then sync_readme.py
 """
 
 from __future__ import annotations
@@ -31,6 +35,11 @@ def main(argv=None) -> int:
         "--out", default="results/paper", help="output directory (default results/paper)"
     )
     p.add_argument("--no-plots", action="store_true", help="skip the figures")
+    p.add_argument(
+        "--gallery",
+        help="also write the compact outputs (the README's tables, paper_metrics.json) into this "
+        "folder, e.g. viz",
+    )
     p.add_argument("--workers", type=int, help="processes (default: one per core)")
     args = p.parse_args(argv)
     from exopin.cli import check_output_dir, check_output_file
@@ -40,6 +49,13 @@ def main(argv=None) -> int:
     for trajectory in ("natural", "second"):
         check_output_dir(out / trajectory, create=False)
     check_output_file(out / "report.md")
+    from exopin.paper import GALLERY_FILES
+
+    folders = [(out, "--out")] + ([(args.gallery, "--gallery")] if args.gallery else [])
+    for folder, option in folders:
+        check_output_dir(folder, create=False, option=option)
+        for name in GALLERY_FILES:
+            check_output_file(Path(folder) / name, option)
 
     from tqdm import tqdm
 
@@ -65,6 +81,7 @@ def main(argv=None) -> int:
             args.out,
             plots=not args.no_plots,
             workers=args.workers,
+            gallery=args.gallery,
             progress=lambda name: (bar.set_postfix_str(name), bar.update()),
         )
     for trajectory in TRAJECTORIES:  # every safety stop, and what it does to the metrics

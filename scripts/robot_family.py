@@ -39,7 +39,7 @@ def main(argv=None) -> int:
     from exopin.cli import check_output_dir, check_output_file
 
     check_output_dir(args.out, create=False)  # before the family is loaded and run
-    for name in ("family.md", "family.json"):
+    for name in ("family.md", "family.json", "provenance.json"):
         check_output_file(Path(args.out) / name)
 
     from exopin.cli import check_output_dir, write_text_atomic
@@ -78,7 +78,12 @@ def main(argv=None) -> int:
         "Acceptance (exopin.family): " + _verdict(verdicts),
     ]  # fmt: skip
     write_text_atomic(out / "family.md", "\n".join(lines) + "\n")
-    write_text_atomic(out / "family.json", json.dumps(verdicts, indent=2) + "\n")
+    from exopin.readme import provenance, record_provenance
+
+    origin = provenance(sys.argv)  # the commit and source hash of these runs
+    family = {"provenance": origin, **verdicts}
+    write_text_atomic(out / "family.json", json.dumps(family, indent=2) + "\n")
+    record_provenance(out, ["family.md", "family.json"], origin)
     print(f"wrote {out}/family.md in {time.perf_counter() - start:.0f} s")
     return 0
 

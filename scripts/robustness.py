@@ -114,6 +114,9 @@ def main(argv=None) -> int:
             if bar is not None:
                 bar.close()
     summary = summarise_study(result)
+    from exopin.readme import provenance
+
+    summary["provenance"] = provenance(sys.argv)  # the commit and source hash of these runs
     write_outputs(result, args.out, plots=not args.no_plots, summary=summary)
     print("\n".join(line for line in markdown(summary).splitlines() if line.startswith("- [")))
     if result.previous_journal:

@@ -298,6 +298,9 @@ def main(argv=None) -> int:
     if "5" in args.sections:
         section_energy(bench, args.cycles, out)
     out["wall_time_s"] = time.perf_counter() - start
+    from exopin.readme import provenance
+
+    out["provenance"] = provenance(sys.argv)  # the commit and source hash of these figures
     print(f"\n(wall time {out['wall_time_s']:.0f} s)")
     if args.json:
         write_text_atomic(args.json, json.dumps(out, indent=2, default=float) + "\n")

@@ -115,6 +115,132 @@ def observer_figure(log: RunLog, title: str):
     return fig
 
 
+#: Fig 4 of the reproduction: the observer's ẑ2 started this far from the true θ̇(0) [rad/s].
+OBSERVER_START_OFFSET = 1.0
+#: ... and shown over this first part of the run [s] (40/ω0 at the default ω0 = 200 rad/s).
+OBSERVER_START_WINDOW = 0.2
+
+
+def observer_start_runs(
+    config: Mapping[str, Any],
+    offset: float = OBSERVER_START_OFFSET,
+    window: float = OBSERVER_START_WINDOW,
+    controller: str = "imp-asmc",
+) -> tuple[RunLog, RunLog, np.ndarray]:
+    """Two runs of ``controller`` over the first ``window`` seconds of ``config``'s scenario.
+
+    The first with the observer's velocity estimate started ``offset`` [rad/s] away from the true
+    θ̇(0) on every joint (``[observer] initial_velocity_offset``), the second warm-started (the
+    default): the same plant, patient, disturbance and noise (same seed).
+
+    Returns:
+        The run started away, the warm-started run, and the observer's ω0 per joint [rad/s].
+    """
+    import copy
+
+    from exopin.experiment import assemble_run
+    from exopin.simulation import run
+
+    cfg = copy.deepcopy(dict(config))
+    cfg["scenario"] = {**cfg["scenario"], "duration": float(window)}
+    warm = copy.deepcopy(cfg)
+    warm["observer"] = {
+        **cfg.get("observer", {}),
+        "initial_estimate": "measured",
+        "initial_velocity_offset": 0.0,
+    }
+    cfg["observer"] = {**warm["observer"], "initial_velocity_offset": float(offset)}
+    world, inner = assemble_run(cfg, controller)
+    omega0 = world.make_observer().omega0
+    return run(world, inner), run(*assemble_run(warm, controller)), omega0
+
+
+def observer_start_figure(
+    log: RunLog, warm: RunLog | None, omega0: np.typing.ArrayLike, title: str
+):
+    """Fig 4: the velocity estimate ẑ2 converging to the true θ̇ from a start away from it.
+
+    Top row: θ̇ (true) and ẑ2 per joint. Bottom row: |ẑ2 − θ̇| on a log scale with the linear
+    ESO's decay from an error e0 in ẑ2 alone, |e0| e^(−ω0 t) |1 + ω0 t − (ω0 t)²| (all three
+    poles at −ω0, :mod:`exopin.observer`), 5 % of |e0| and the time 10/ω0; with ``warm``, the
+    error of the warm-started run (the observer's steady error, which the start cannot remove).
+
+    Args:
+        log: the run started away from the true state.
+        warm: the same run warm-started, or None.
+        omega0: the observer's bandwidth ω0 [rad/s], scalar or per joint.
+        title: the figure's title.
+    """
+    n = len(log.joint_names)
+    fig, axes = _joint_axes(n, 2, title)
+    t = log.t
+    omega0 = np.broadcast_to(np.asarray(omega0, dtype=float), (n,))
+    for j, joint in enumerate(log.joint_names):
+        x = omega0[j] * t
+        shape = np.abs(np.exp(-x) * (1.0 + x - x**2))
+        e = log.z2[:, j] - log.qd[:, j]
+        e0 = abs(float(e[0]))
+        top, bottom = axes[0, j], axes[1, j]
+        top.plot(t, log.qd[:, j], "k-", lw=1.2, label="θ̇ (true)")
+        top.plot(t, log.z2[:, j], "c-", lw=1.0, label=f"ẑ2 (started {e[0]:+.2g} rad/s away)")
+        if warm is not None:
+            top.plot(t, warm.z2[:, j], color="0.6", ls="--", lw=0.8, label="ẑ2 (warm start)")
+        top.set_title(joint)
+        top.set_ylabel("velocity [rad/s]")
+        floor = 1e-4 * max(e0, 1e-12)
+        bottom.semilogy(t, np.maximum(np.abs(e), floor), "c-", lw=1.0, label="|ẑ2 − θ̇|")
+        if warm is not None:
+            err = np.abs(warm.z2[:, j] - warm.qd[:, j])
+            bottom.semilogy(t, np.maximum(err, floor), color="0.6", ls="--", lw=0.8,
+                            label="|ẑ2 − θ̇|, warm start")  # fmt: skip
+        if e0 > 0.0:
+            bottom.semilogy(t, np.where(e0 * shape > floor, e0 * shape, np.nan), "k:", lw=1.0,
+                            label="|e0| e^(−ω0t)|1+ω0t−(ω0t)²|")  # fmt: skip
+            bottom.axhline(0.05 * e0, color="r", ls="-.", lw=0.8, label="5 % of |e0|")
+        bottom.axvline(10.0 / omega0[j], color="r", ls=":", lw=0.8, label="t = 10/ω0")
+        bottom.set_ylabel("|error| [rad/s]")
+        bottom.set_xlabel("time [s]")
+        for ax in (top, bottom):
+            _mark_stop(ax, log)
+    for row in range(2):
+        axes[row, 0].legend(fontsize=7, loc="upper right")
+    fig.tight_layout()
+    return fig
+
+
+def _fmt_list(values: np.ndarray) -> str:
+    return "[" + ", ".join(f"{v:g}" for v in values) + "]"
+
+
+def write_observer_start(
+    config: Mapping[str, Any],
+    path: str | Path,
+    offset: float = OBSERVER_START_OFFSET,
+    window: float = OBSERVER_START_WINDOW,
+) -> Path:
+    """Run :func:`observer_start_runs` on ``config`` and save :func:`observer_start_figure`.
+
+    Args:
+        config: a validated configuration (its trajectory, seed and observer are used).
+        path: the PNG to write (atomically).
+        offset: the start of ẑ2 away from the true θ̇(0) [rad/s], every joint.
+        window: the first part of the run shown [s].
+
+    Returns:
+        ``path``.
+    """
+    log, warm, omega0 = observer_start_runs(config, offset, window)
+    trajectory = config["scenario"]["trajectory"]
+    bandwidth = f"{omega0[0]:g}" if np.all(omega0 == omega0[0]) else _fmt_list(omega0)
+    title = (
+        f"Fig 4: the observer's velocity estimate started {offset:+g} rad/s away from the true "
+        f"θ̇(0), {log.controller.upper()} ({trajectory} gait, first {window:g} s, "
+        f"ω0 = {bandwidth} rad/s)"
+    )
+    save_figure(observer_start_figure(log, warm, omega0, title), path)
+    return Path(path)
+
+
 def torque_figure(log: RunLog, title: str):
     """Fig 5: the applied joint torques with the actuator limits."""
     n = len(log.joint_names)

@@ -219,7 +219,20 @@ class ExtendedStateObserver:
         qd0: np.typing.ArrayLike | None = None,
         psi0: np.typing.ArrayLike | None = None,
     ) -> None:
-        """Start the estimates at ẑ1 = q0, ẑ2 = qd0 (default 0), ẑ3 = psi0 (default 0)."""
+        """Start the estimates at ẑ1 = q0, ẑ2 = qd0 (default 0), ẑ3 = psi0 (default 0).
+
+        The closed loop (:func:`exopin.simulation.run`) starts ẑ1 at the first measurement and
+        ẑ2 at ``[observer] initial_estimate``: θ̇_d(0) (``"measured"``, the default: the plant's
+        true θ̇(0) in every scenario of :func:`exopin.scenario.build_world`) or 0 (``"zero"``),
+        plus ``initial_velocity_offset``; ẑ3 at 0 (the lumped ψ is unknown before a measurement).
+        From an error e2(0) in ẑ2 alone the linear region's error decays as
+        e2(0) e^(−ω0 t) (1 + ω0 t − (ω0 t)²) (all three poles at −ω0; paper Fig 4).
+
+        Args:
+            q0: initial angle estimate ẑ1 [rad], shape (n,) or a scalar.
+            qd0: initial velocity estimate ẑ2 [rad/s]; None: 0.
+            psi0: initial estimate of the lumped ψ, ẑ3 [rad/s²]; None: 0.
+        """
         self.z1[:] = q0
         self.z2[:] = 0.0 if qd0 is None else qd0
         self.z3[:] = 0.0 if psi0 is None else psi0

@@ -11,6 +11,24 @@ Paired comparisons (:func:`paired`): controller A against B on the samples where
 d_i = m_A,i − m_B,i. The mean difference gets a Student-t 95 % confidence interval
 (``scipy.stats.ttest_rel``) and a Wilcoxon signed-rank test (``scipy.stats.wilcoxon``, two-sided,
 exact for small samples without ties); "A lower" means the interval lies below 0.
+
+The intervals of the paper's claims (:func:`claim_statistics`, judged by
+:mod:`exopin.study.report`), per trajectory and joint:
+
+- a ratio of two controllers on the same samples (chattering, ASMC over SMC): :func:`ratio`, the
+  paired t interval of the mean of log(A_i/B_i), exponentiated: an interval of the geometric mean
+  ratio. The claim is multiplicative ("a tenth of"), and on logs it is a paired difference like
+  the others: the t interval of the pairs' log differences, exact for log-normal ratios. Chattering
+  spans an order of magnitude over the samples (noise, cuffs, plants), so raw ratios are skewed
+  and a t interval on them covers poorly at N = 30; logs make them nearly symmetric. A bootstrap
+  was not chosen: at N = 30 the percentile bootstrap undercovers skewed data too, and it adds a
+  random stream to a report that is otherwise a pure function of the runs.
+- a metric against a constant (the observer's RMS velocity error over the RMS of θ̇_d, which is
+  the same on every sample of a trajectory): :func:`mean_interval`, the one-sample t interval of
+  the mean relative error. Arithmetic, not geometric: the arithmetic mean is the larger of the
+  two, so the stricter for a claim "below".
+- a proportion of runs (the torque reached the limit, a run diverged or was stopped):
+  :func:`proportion`, the exact Clopper–Pearson interval.
 """
 
 from __future__ import annotations
@@ -19,6 +37,7 @@ import math
 import warnings
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import asdict, dataclass
+from typing import Any
 
 import numpy as np
 from scipy import stats
@@ -173,4 +192,109 @@ def compare(
                 b = np.array([theirs[s].metrics[key] for s in common], dtype=float)
                 table[key] = [asdict(paired(a[:, j], b[:, j])) for j in range(a.shape[1])]
             out.setdefault(trajectory, {})[f"{a_name} vs {b_name}"] = table
+    return out
+
+
+def mean_interval(values: Sequence[float], confidence: float = 0.95) -> dict[str, float]:
+    """The mean of ``values`` (NaN dropped) with its one-sample Student-t interval.
+
+    Returns:
+        ``n``, ``estimate`` (the mean), ``ci_low``, ``ci_high``; the interval is the point for
+        constant values and NaN for fewer than two.
+    """
+    x = np.asarray(values, dtype=float)
+    x = x[~np.isnan(x)]
+    n = int(len(x))
+    if n == 0:
+        return {"n": 0, "estimate": math.nan, "ci_low": math.nan, "ci_high": math.nan}
+    mean = float(x.mean())
+    if np.all(x == x[0]):
+        return {"n": n, "estimate": mean, "ci_low": mean, "ci_high": mean}
+    if n < 2:  # pragma: no cover - one value is constant
+        return {"n": n, "estimate": mean, "ci_low": math.nan, "ci_high": math.nan}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # nearly equal values: a narrow interval
+        ci = stats.ttest_1samp(x, 0.0).confidence_interval(confidence_level=confidence)
+    return {"n": n, "estimate": mean, "ci_low": float(ci.low), "ci_high": float(ci.high)}
+
+
+def ratio(a: Sequence[float], b: Sequence[float], confidence: float = 0.95) -> dict[str, float]:
+    """The geometric mean of the paired ratios a_i/b_i with its interval (see the module doc).
+
+    Pairs with a NaN (a diverged run) or a value that is not positive are dropped (``dropped``
+    counts the latter: a ratio of a zero has no logarithm).
+
+    Returns:
+        ``n`` (pairs used), ``dropped``, ``estimate`` = exp(mean log(a/b)), ``ci_low``,
+        ``ci_high`` = exp of the t interval of mean log(a/b).
+    """
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    finite = ~(np.isnan(a) | np.isnan(b))
+    positive = finite & (a > 0.0) & (b > 0.0)
+    logs = np.log(a[positive]) - np.log(b[positive])
+    out = mean_interval(logs, confidence)
+    return {
+        "n": out["n"],
+        "dropped": int(finite.sum() - positive.sum()),
+        "estimate": math.exp(out["estimate"]) if out["n"] else math.nan,
+        "ci_low": math.exp(out["ci_low"]) if not math.isnan(out["ci_low"]) else math.nan,
+        "ci_high": math.exp(out["ci_high"]) if not math.isnan(out["ci_high"]) else math.nan,
+    }
+
+
+#: The controller ratios of chattering judged by the claim "SMC chatters and ASMC does not".
+CHATTERING_RATIOS = (("asmc", "smc"), ("imp-asmc", "smc"))
+
+
+def claim_statistics(
+    results: Mapping[tuple[str, str], Sequence[RunResult]],
+    velocity_rms: Mapping[str, Sequence[float]] | None = None,
+) -> dict[str, dict[str, Any]]:
+    """The intervals of the paper's claims that the paired differences do not give.
+
+    Args:
+        results: the runs of each (trajectory, controller).
+        velocity_rms: per trajectory, the RMS of θ̇_d after the first cycle per joint [rad/s]
+            (NaN when the runs are not longer than a cycle).
+
+    Returns:
+        ``out[trajectory]`` with, where the controllers ran: ``chattering_ratio["A / B"]`` (one
+        :func:`ratio` per joint), ``saturated["imp-asmc"]`` (per joint, :func:`proportion` of the
+        runs whose commanded torque reached the limit, a diverged run counted as reaching it),
+        ``observer_relative_error["imp-asmc"]`` (per joint, :func:`mean_interval` of
+        ``observer_rms_velocity_error`` / RMS θ̇_d) and ``velocity_rms``.
+    """
+    trajectories = list(dict.fromkeys(t for t, _ in results))
+    out: dict[str, dict[str, Any]] = {}
+    for trajectory in trajectories:
+        entry: dict[str, Any] = {"chattering_ratio": {}, "saturated": {}}
+        runs = {c: {r.sample: r for r in rs} for (t, c), rs in results.items() if t == trajectory}
+        for a_name, b_name in CHATTERING_RATIOS:
+            if a_name not in runs or b_name not in runs:
+                continue
+            common = sorted(set(runs[a_name]) & set(runs[b_name]))
+            a = np.array([runs[a_name][s].metrics["chattering"] for s in common], dtype=float)
+            b = np.array([runs[b_name][s].metrics["chattering"] for s in common], dtype=float)
+            entry["chattering_ratio"][f"{a_name} / {b_name}"] = [
+                ratio(a[:, j], b[:, j]) for j in range(a.shape[1])
+            ]
+        if "imp-asmc" in runs:
+            mine = [runs["imp-asmc"][s] for s in sorted(runs["imp-asmc"])]
+            reached = np.array(
+                [[True] * len(r.metrics["saturation_fraction"]) if r.diverged else r.saturated()
+                 for r in mine],
+                dtype=bool,
+            )  # fmt: skip
+            entry["saturated"]["imp-asmc"] = [
+                proportion(int(reached[:, j].sum()), len(mine)) for j in range(reached.shape[1])
+            ]
+            if velocity_rms is not None and trajectory in velocity_rms:
+                scale = np.asarray(velocity_rms[trajectory], dtype=float)
+                error = np.array([r.metrics["observer_rms_velocity_error"] for r in mine])
+                rel = error / np.where(scale > 0.0, scale, np.nan)
+                entry["observer_relative_error"] = {
+                    "imp-asmc": [mean_interval(rel[:, j]) for j in range(rel.shape[1])]
+                }
+                entry["velocity_rms"] = scale.tolist()
+        out[trajectory] = entry
     return out
