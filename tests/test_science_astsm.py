@@ -130,3 +130,18 @@ def test_the_defaults_are_the_documented_rule():
     assert (g.Lambda, g.lam, g.omega1, g.gamma1, g.mu, g.eta) == (25.0, 1.0, 20.0, 2.0, 0.05, 5.0)
     # "up at ω1 √(γ1/2) = 20 per second"
     assert g.omega1 * math.sqrt(g.gamma1 / 2) == 20.0
+
+
+def test_adaptation_rate_is_omega1_sqrt_gamma1_over_two(leg):
+    # γ1 = 8, ω1 = 5: rate 5·√4 = 10 /s (with γ1 = 2 the square root is 1 and hides its use).
+    ctrl = ASTSM(leg.model, _gains(omega1=5.0, gamma1=8.0))
+    ctrl.reset(DT)
+    ctrl.step(_measurement())
+    # |s| − μ = (0.05, −0.075, −0.2): α = (2 + 0.1, 3 + dt η = 3.05 (at α_m), 5 − 0.1).
+    np.testing.assert_allclose(ctrl.alpha, [2.1, 3.05, 4.9], rtol=REL)
+
+
+@pytest.mark.parametrize("name", ["lam", "omega1", "gamma1", "eta"])
+def test_scalar_gains_must_be_positive(name):
+    with pytest.raises(ConfigError):
+        _gains(**{name: -1.0})

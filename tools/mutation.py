@@ -141,6 +141,7 @@ EQUIVALENT: dict[str, dict[str, str]] = {
         "self._drive = (0.0, 0.0, 0.0) ## const 0.0->1.0@28": _RESET,
         "self._drive = (0.0, 0.0, 0.0) ## const 0.0->1.0@33": _RESET,
     },
+    "exopin.controllers.astsm": {"self.dt = 0.0 ## const 0.0->1.0@18": _RESET},
     "exopin.plant": {
         "if np.any(b > 0.0) or np.any(c > 0.0): ## Gt->GtE@22": (
             "with zero friction it selects the general RK4 path with zero friction terms: the "
