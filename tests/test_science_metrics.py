@@ -288,9 +288,7 @@ def test_whole_cycles_survive_float_rounding_of_the_run_length():
 
 
 def test_torque_rate_with_a_single_tick_in_the_first_second():
-    # dt = 1 s: only t = 0 is before 1 s; no difference exists → a rate of 0. (The module then
-    # returns a single 0 rather than one per joint; either length is accepted here, not none.)
+    # dt = 1 s: only t = 0 is before 1 s; no difference exists → a rate of 0, one per joint
     got = safety_metrics(make_log(dt=1.0, period=2.0))
-    rate = got["torque_rate_peak_first_second"]
-    assert len(rate) in (1, 2) and all(x == 0.0 for x in rate)
+    assert got["torque_rate_peak_first_second"] == [0.0, 0.0]
     assert got["initial_torque_nm"] == [50.0, 0.0]

@@ -116,7 +116,11 @@ def safety_metrics(log: RunLog) -> dict[str, object]:
     first = stops[0] if stops else None
     early = log.t < 1.0
     tau = log.tau[early]
-    rate = np.max(np.abs(np.diff(tau, axis=0)), axis=0) / log.dt if len(tau) > 1 else np.zeros(1)
+    rate = (
+        np.max(np.abs(np.diff(tau, axis=0)), axis=0) / log.dt
+        if len(tau) > 1
+        else np.zeros(log.tau.shape[1])  # one value per joint, as for a longer run
+    )
     return {
         "safety_stops": len(stops),
         "first_stop_s": None if first is None else float(first["time"]),
