@@ -41,7 +41,17 @@ def main(argv=None) -> int:
         "folder, e.g. viz",
     )
     p.add_argument("--workers", type=int, help="processes (default: one per core)")
+    p.add_argument(
+        "--batch",
+        type=int,
+        default=7,
+        help="controllers one closed loop advances together (default 7: one batch per "
+        "trajectory; the results do not depend on it)",
+    )
     args = p.parse_args(argv)
+    from exopin.resources import check_batch
+
+    check_batch(args.batch)
     from exopin.cli import check_output_dir, check_output_file
 
     # Every output is checked before the runs: DIR, DIR/natural, DIR/second and DIR/report.md.
@@ -82,6 +92,7 @@ def main(argv=None) -> int:
             plots=not args.no_plots,
             workers=args.workers,
             gallery=args.gallery,
+            batch=args.batch,
             progress=lambda name: (bar.set_postfix_str(name), bar.update()),
         )
     for trajectory in TRAJECTORIES:  # every safety stop, and what it does to the metrics

@@ -28,6 +28,7 @@ import sys
 import time
 
 from exopin.cli import add_config_option, run
+from exopin.resources import DEFAULT_BATCH
 
 
 def parser() -> argparse.ArgumentParser:
@@ -54,6 +55,13 @@ def parser() -> argparse.ArgumentParser:
     add_config_option(p)
     p.add_argument("--workers", type=int, help="local processes (default: one per core)")
     p.add_argument(
+        "--batch",
+        type=int,
+        default=DEFAULT_BATCH,
+        help="runs one closed loop advances together; the backend ships batches (default "
+        f"{DEFAULT_BATCH}; the results do not depend on it)",
+    )
+    p.add_argument(
         "--scheduler",
         help="a Dask scheduler address (tcp://host:8786), or 'local' for a local Dask cluster "
         "of --workers processes",
@@ -74,6 +82,9 @@ def main(argv=None) -> int:
     from exopin.cli import check_output_dir
 
     check_output_dir(args.out, create=False)  # an unwritable output fails now, not after the runs
+    from exopin.resources import check_batch
+
+    check_batch(args.batch)
     from tqdm import tqdm
 
     from exopin.cli import load_config_or_print
@@ -109,7 +120,9 @@ def main(argv=None) -> int:
     start = time.perf_counter()
     with open_backend(args.workers, args.scheduler) as backend:
         try:
-            result = run_study(study, args.out, backend, progress, fresh=args.fresh)
+            result = run_study(
+                study, args.out, backend, progress, fresh=args.fresh, batch=args.batch
+            )
         finally:
             if bar is not None:
                 bar.close()

@@ -43,6 +43,13 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--no-plots", action="store_true", help="skip the figures")
     p.add_argument("--workers", type=int, help="processes (default: one per core)")
     p.add_argument(
+        "--batch",
+        type=int,
+        default=7,
+        help="controllers one closed loop advances together (default 7: all in one; the "
+        "results do not depend on it)",
+    )
+    p.add_argument(
         "--viz",
         action="store_true",
         help="show the runs in Meshcat: start its server, print the URL to open, wait for Enter",
@@ -66,6 +73,9 @@ def main(argv=None) -> int:
     from exopin.cli import check_output_dir, check_output_file
 
     check_output_dir(args.out, create=False)  # an unwritable output fails now, not after the runs
+    from exopin.resources import check_batch
+
+    check_batch(args.batch)
     if args.record:
         check_output_file(args.record, "--record")
     from tqdm import tqdm
@@ -111,10 +121,11 @@ def main(argv=None) -> int:
         robot = build_robot(config)
         viz.drawable_geometry(robot)
     start = time.perf_counter()
-    with worker_pool(args.workers, len(names)) as pool:  # the runs, then the figures and logs
+    batches = -(-len(names) // args.batch)
+    with worker_pool(args.workers, batches) as pool:  # the runs, then the figures and logs
         # The inputs are checked (and the impedance loaded or designed, which may warn) before the
         # progress bar is drawn, so that a warning has a line of its own.
-        pending = submit_comparison(config, names, args.impedance, pool)
+        pending = submit_comparison(config, names, args.impedance, pool, args.batch)
         with tqdm(total=len(names), desc="runs", unit="run", file=sys.stderr) as bar:
             comparison = pending.result(
                 progress=lambda name: (bar.set_postfix_str(name), bar.update())

@@ -23,6 +23,7 @@ import time
 from pathlib import Path
 
 from exopin.cli import add_config_option, run
+from exopin.resources import DEFAULT_BATCH
 
 INNER = ("asmc", "smc", "ctc", "astsm")
 
@@ -46,6 +47,13 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--uncertainty", type=float, help="true-plant uncertainty, a fraction (0.2)")
     add_config_option(p)
     p.add_argument("--workers", type=int, help="local processes (default: one per core)")
+    p.add_argument(
+        "--batch",
+        type=int,
+        default=DEFAULT_BATCH,
+        help="runs one closed loop advances together; a trial's runs of one trajectory go in "
+        f"batches of this size (default {DEFAULT_BATCH}; the results do not depend on it)",
+    )
     p.add_argument("--scheduler", help="a Dask scheduler address, or 'local'")
     p.add_argument("--out", default="results/tuned_gains.toml", help="the tuned configuration")
     p.add_argument("--report", help="every trial, as JSON (default: --out with .json)")
@@ -86,6 +94,7 @@ def main(argv=None) -> int:
         test_duration=args.test_duration,
         trajectories=trajectories,
         seed=args.seed,
+        batch=args.batch,
     )
     objective = Objective()
     out = Path(args.out)

@@ -148,7 +148,7 @@ def test_the_tank_invariant_tick_by_tick():
         if prev_xi is not None:
             e_in += tau[k - 1] @ (c.xi - prev_xi)
         prev_xi = c.xi.copy()
-        H = storage(c.xi, c.xi_dot, imp.Md[c._use], imp.Kd[c._use])
+        H = storage(c.xi, c.xi_dot, imp.Md[c.in_use], imp.Kd[c.in_use])
         values.append(H + c.tank_energy - c.dissipated - e_in)
     values = np.array(values)
     assert c.held_ticks > 0

@@ -373,24 +373,27 @@ def test_motion_limits_clip_a_pure_controllers_reference():
     np.testing.assert_array_equal(world.q_d, q_d_before)
 
 
-def test_an_impedance_controller_gets_the_limits_as_its_reference_filter():
+def test_an_impedance_controller_tracks_a_reference_clipped_by_the_motion_limits():
+    """θ_r = θ_d + ξ is clipped tick by tick inside the impedance loop: with an upper limit
+    10 mrad below the reference's maximum, every tracked θ_r stays below it (the soft clip keeps
+    c(θ) < θ_max); without limits the same run's θ_r goes above it."""
     from exopin.scenario import build_impedance, build_reference, impedance_table
     from exopin.shaping import MotionLimits
 
-    config = load_config(overrides={"scenario.duration": 0.02})
+    config = load_config(overrides={"scenario.duration": 0.3})
     world = build_world(config)
     period = build_reference(config, world.robot).period
     table = impedance_table(build_impedance(config, world.robot, period), period, 1e-3)
-    controller = make_controller("imp-smc", world.robot, config, table)
-    lower, upper = world.robot.lower_limits, world.robot.upper_limits
+    upper = world.q_d.max(axis=0) - 0.01
+    lower = world.q_d.min(axis=0) - 1.0
     world.motion_limits = MotionLimits(lower, upper, band=0.05)
-    log = run(world, controller)
-    assert controller.reference_filter == world.motion_limits.apply
+    log = run(world, make_controller("imp-smc", world.robot, config, table))
+    assert np.all(log.q_r < upper)
     assert "xi" not in log.extra  # ξ is logged only on request (world.log_impedance)
     world.motion_limits = None
     world.log_impedance = True
-    log = run(world, controller)
-    assert controller.reference_filter is None
+    log = run(world, make_controller("imp-smc", world.robot, config, table))
+    assert np.all(np.any(log.q_r >= upper, axis=0))
     assert log.extra["xi"].shape == log.q.shape and "tank_energy" in log.extra
     # A pure controller has no ξ to log, whatever the world asks.
     log = run(world, make_controller("smc", world.robot, config))

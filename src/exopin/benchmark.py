@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import statistics
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from typing import Any
 
 import numpy as np
@@ -124,6 +124,225 @@ def loop_costs(
         run(world, ctrl)  # warm-up
         out[name] = median_time(lambda ctrl=ctrl: run(world, ctrl), repeats) / duration
     return out
+
+
+def sampled_worlds(config: dict, count: int, name: str = "imp-asmc") -> tuple[list, list]:
+    """``count`` worlds of the robustness study's samples (plants, patients, noise) and their
+    controllers ``name``: what one batch of a study advances."""
+    from exopin.experiment import assemble_run
+    from exopin.study.sampling import draw_samples
+
+    robot = build_robot(config)
+    reference = build_reference(config, robot)
+    table = None
+    if uses_impedance(name):
+        world = build_world(config, robot, reference)
+        design = build_impedance(config, robot, reference.period)
+        table = impedance_table(design, reference.period, world.dt)
+    worlds, controllers = [], []
+    for sample in draw_samples(config, robot.joint_names, 0, count):
+        world, controller = assemble_run(
+            sample.apply(config), name, robot=robot, reference=reference, impedance=table
+        )
+        worlds.append(world)
+        controllers.append(controller)
+    return worlds, controllers
+
+
+def batch_costs(
+    config: dict,
+    sizes: tuple[int, ...] = (1, 8, 64, 256),
+    duration: float = 2.0,
+    name: str = "imp-asmc",
+    repeats: int = 3,
+) -> dict[str, Any]:
+    """Wall seconds per world and simulated second of batches of ``sizes`` runs, and the bare loop.
+
+    Each batch holds different sampled worlds (the robustness study's samples); the bare loop
+    (:func:`bare_loop`) is timed in the same process on the first world, between the batches, so
+    that a change of the machine's load shows in both. Also the single run (:func:`run`).
+
+    Returns:
+        ``bare`` and ``single`` [s per simulated s], ``per_world`` {B: s per world and simulated
+        s}, their ratios to the bare loop, and ``bytes_per_run``: the memory a batch's run holds
+        (its logs and stacked inputs, measured by tracemalloc at B = 8).
+    """
+    import tracemalloc
+
+    from exopin.simulation import run_batch
+
+    config = {**config, "scenario": {**config["scenario"], "duration": duration}}
+    worlds, controllers = sampled_worlds(config, max(sizes), name)
+    bare_loop(worlds[0])  # warm-up: first calls into Pinocchio, BLAS and the allocator
+    run_batch(worlds[:2], controllers[:2])
+    bare = [median_time(lambda: bare_loop(worlds[0]), repeats) / duration]
+    single = median_time(lambda: run(worlds[0], controllers[0]), repeats) / duration
+    per_world = {}
+    for size in sizes:
+        wall = median_time(lambda s=size: run_batch(worlds[:s], controllers[:s]), repeats)
+        per_world[size] = wall / duration / size
+        bare.append(median_time(lambda: bare_loop(worlds[0]), repeats) / duration)
+    bare_s = statistics.median(bare)
+    tracemalloc.start()
+    run_batch(worlds[:8], controllers[:8])
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    return {
+        "controller": name,
+        "duration_s": duration,
+        "bare": bare_s,
+        "bare_samples": bare,
+        "single": single,
+        "single_ratio": single / bare_s,
+        "per_world": per_world,
+        "per_world_ratio": {size: value / bare_s for size, value in per_world.items()},
+        "bytes_per_run": peak / 8,
+        "bytes_per_run_and_simulated_s": peak / 8 / duration,
+    }
+
+
+def plant_call_costs(config: dict, batch: int = 64, calls: int = 200) -> dict[str, float]:
+    """µs per ABA of B different sampled plants: a loop of ``pinocchio.aba`` over their models,
+    against ``pinocchio.abaInParallel`` on a ModelPool (one model for every column: what it can
+    do; it cannot hold B different models, one per column)."""
+    worlds, _ = sampled_worlds(config, batch, "ctc")
+    models = [w.true_model for w in worlds]
+    datas = [m.createData() for m in models]
+    rng = np.random.default_rng(0)
+    q, v, tau = (rng.normal(size=(batch, models[0].nv)) for _ in range(3))
+
+    def loop():
+        return np.array([pin.aba(*a) for a in zip(models, datas, q, v, tau, strict=True)])
+
+    out = {"loop_of_aba_us": 1e6 * median_time(lambda: [loop() for _ in range(calls)]) / calls}
+    out["loop_of_aba_us"] /= batch
+    if hasattr(pin, "abaInParallel"):
+        Q, V, T = (np.asfortranarray(a.T) for a in (q, v, tau))
+        res = np.zeros_like(Q)
+        for threads in (1, 2):
+            pool = pin.ModelPool(models[0], threads)
+
+            def parallel(pool=pool, threads=threads):
+                pin.abaInParallel(threads, pool, Q, V, T, res)
+
+            cost = median_time(lambda f=parallel: [f() for _ in range(calls)]) / calls
+            out[f"abaInParallel_{threads}_threads_one_model_us"] = 1e6 * cost / batch
+    return out
+
+
+def study_throughput(
+    config: dict,
+    workers: tuple[int, ...] = (1, 2),
+    samples: int = 8,
+    duration: float = 10.0,
+    batch: int | None = None,
+) -> dict[int, dict[str, float]]:
+    """Simulated seconds per wall second of a robustness study (every controller, both gaits,
+    ``samples`` samples of ``duration`` s) on 1 and 2 local workers, through batches."""
+    from exopin.resources import DEFAULT_BATCH
+    from exopin.study import Study, open_backend, run_study
+
+    config = {**config, "scenario": {**config["scenario"], "duration": duration}}
+    study = Study(config, CONTROLLER_NAMES, samples=samples, seed=0)
+    out = {}
+    for count in workers:
+        with open_backend(count) as backend:
+            start = time.perf_counter()
+            result = run_study(study, backend=backend, batch=batch or DEFAULT_BATCH)
+            wall = time.perf_counter() - start
+        simulated = sum(r.simulated_s for r in result.results)
+        out[count] = {"wall_s": wall, "simulated_s": simulated, "throughput": simulated / wall}
+    return out
+
+
+def tuning_wall_time(config: dict, workers: int = 2, name: str = "asmc") -> dict[str, float]:
+    """Wall time of a 512-simulation tuning of one controller (tune.py's defaults: 32 trials ×
+    8 training samples × 2 gaits of 3.3 s, then 2 × 8 held-out 10 s runs)."""
+    from exopin.study import open_backend
+    from exopin.tuning import TuningSettings, tune_controller
+
+    settings = TuningSettings()
+    with open_backend(workers) as backend:
+        start = time.perf_counter()
+        tuning = tune_controller(name, config, settings, backend=backend)
+        wall = time.perf_counter() - start
+    return {"controller": name, "simulations": tuning.simulations, "wall_s": wall, "workers": workers}
+
+
+def _verdict(value: float | None, bound: float) -> str:
+    if value is None:
+        return "not measured"
+    return "met" if value <= bound else f"**missed** ({value / bound:.1f}× the bound)"
+
+
+def performance_markdown(result: Mapping[str, Any], targets: Mapping[str, float], command: str) -> str:
+    """The README's performance table from one run of ``scripts/benchmark.py`` (its JSON)."""
+    batch = result["batch"]
+    ratio = batch["per_world_ratio"]
+    study = result.get("study", {})
+    two = study.get(2) or study.get("2")
+    one = study.get(1) or study.get("1")
+    paper = result.get("paper_reproduction_s")
+    tuning = result.get("tuning")
+    full_study = None
+    if two:  # the 1,400-run study at the measured throughput (its runs are 10 s each)
+        full_study = 100 * 7 * 2 * 10.0 / two["throughput"]
+    load = result["machine"]
+    lines = [
+        f"Measured by `{command}` (Python {load['python']}, {load['cpus']} CPUs; load average "
+        f"{load['load_average_at_start'][0]:.2f} at the start, "
+        f"{load['load_average_at_end'][0]:.2f} at the end). Ratios are against the bare loop "
+        f"(Pinocchio ABA + RK4 at 1 ms under PD plus gravity, "
+        f"{1e6 * batch['bare'] / 1000:.1f} µs a tick) timed in the same run.",
+        "",
+        "| what | measured | target |",
+        "|---|---|---|",
+        f"| single run (B = 1), IMP-ASMC, per simulated second | {batch['single']:.4f} s = "
+        f"{batch['single_ratio']:.2f}× bare | ≤ {targets['single']:g}×: "
+        f"{_verdict(batch['single_ratio'], targets['single'])} |",
+    ]
+    for size in sorted(batch["per_world"], key=int):
+        bound = targets["batch64"] if int(size) == 64 else None
+        cell = f"≤ {bound:g}×: {_verdict(ratio[size], bound)}" if bound else ""
+        lines.append(
+            f"| batch B = {size}, per world and simulated second | "
+            f"{batch['per_world'][size]:.5f} s = {ratio[size]:.3f}× bare | {cell} |"
+        )
+    if one and two:
+        lines.append(
+            f"| robustness study throughput ({result['study_samples']} samples × 7 controllers "
+            f"× 2 gaits × 10 s), simulated s per wall s | 1 worker {one['throughput']:.1f}, "
+            f"2 workers {two['throughput']:.1f} | |"
+        )
+        lines.append(
+            f"| the 1,400-run study (100 samples) at that throughput, 2 workers | "
+            f"{full_study:.0f} s | ≤ {targets['study_s']:g} s: "
+            f"{_verdict(full_study, targets['study_s'])} |"
+        )
+    if tuning:
+        lines.append(
+            f"| tuning of {tuning['controller']}: {tuning['simulations']} training simulations "
+            f"(+ 32 held-out), {tuning['workers']} workers | {tuning['wall_s']:.1f} s | "
+            f"≤ {targets['tuning_s']:g} s: {_verdict(tuning['wall_s'], targets['tuning_s'])} |"
+        )
+    if paper is not None:
+        lines.append(
+            f"| paper reproduction (7 controllers × 2 gaits × 10 s, figures) | {paper:.1f} s | "
+            f"≤ {targets['paper_s']:g} s: {_verdict(paper, targets['paper_s'])} |"
+        )
+    aba = result["aba_us"]
+    lines += [
+        "",
+        f"One ABA of 64 different sampled plants costs {aba['loop_of_aba_us']:.2f} µs per plant "
+        "as a loop of `pinocchio.aba` over their models; `pinocchio.abaInParallel` takes one "
+        "model per thread, not per column, so it cannot integrate different plants (on one "
+        f"model it costs {aba.get('abaInParallel_1_threads_one_model_us', float('nan')):.2f} µs "
+        "per column with one thread). A batch's run holds "
+        f"{batch['bytes_per_run_and_simulated_s'] / 1e6:.2f} MB per simulated second (its logs "
+        "and stacked inputs; a study keeps only the metrics).",
+        "",
+    ]
+    return "\n".join(lines)
 
 
 def default_config() -> dict:

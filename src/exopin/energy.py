@@ -33,6 +33,7 @@ is passive with respect to (τ_e, ξ̇) whatever the schedule does.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -100,12 +101,17 @@ def dissipation_matrices(F: np.ndarray, C_d: np.ndarray, dt: float) -> np.ndarra
 class EnergyTank:
     """An energy tank T [J] (Ferraguti et al. 2013) guarding the impedance variation.
 
+    **Batches.** :meth:`stack` makes one tank per run of a batch of B runs: every attribute is
+    then a (B,) array, :meth:`request` takes a (B,) ΔH and returns a (B,) bool, and
+    :meth:`fill` a (B,) dissipation; each row follows the rules of a tank alone, bit for bit.
+
     Attributes:
         initial: T(0) [J]; minimum: T_min [J] (the tank never goes below); maximum: T_max [J]
             (the tank stops filling there; ``np.inf``: no cap).
         harvest: the share of the loop's dissipation that fills the tank, in [0, 1]: 1 is
             Ferraguti et al.'s tank; 0 makes it a fixed budget T(0) − T_min for the whole run.
-        energy: the current T [J].
+        energy: the current T [J] (a float for one tank, (B,) for a stacked one).
+        batch: B for a stacked tank, None for one built directly.
     """
 
     initial: float = 1.0
@@ -122,24 +128,81 @@ class EnergyTank:
         if not 0.0 <= self.harvest <= 1.0:
             raise ConfigError(f"the energy tank's harvest = {self.harvest} must be in [0, 1]")
         self.energy = float(self.initial)
+        self.batch = None
+
+    @classmethod
+    def stack(cls, tanks: Sequence[EnergyTank]) -> EnergyTank:
+        """One tank per run of a batch, in order, each at its initial level.
+
+        The members are not changed.
+
+        Raises:
+            ConfigError: an empty batch, or a member that is not an EnergyTank of one run.
+        """
+        tanks = list(tanks)
+        if not tanks:
+            raise ConfigError("a batch of energy tanks needs at least one member")
+        for tank in tanks:
+            if not isinstance(tank, EnergyTank) or tank.batch is not None:
+                raise ConfigError(
+                    "a batch of energy tanks holds EnergyTank objects of one run each, got "
+                    f"{tank!r}"
+                )
+        new = cls.__new__(cls)
+        for name in ("initial", "minimum", "maximum", "harvest"):
+            setattr(new, name, np.array([float(getattr(t, name)) for t in tanks]))
+        new.energy = new.initial.copy()
+        new.batch = len(tanks)
+        return new
 
     def reset(self) -> None:
         """Refill the tank to its initial level."""
-        self.energy = float(self.initial)
+        if self.batch is None:
+            self.energy = float(self.initial)
+        else:
+            self.energy[:] = self.initial
 
-    def request(self, delta_h: float) -> bool:
-        """Pay ΔH [J] for a change of impedance if the tank can; a release (ΔH ≤ 0) fills it."""
-        if delta_h <= 0.0:
-            self.energy = min(self.energy - delta_h, self.maximum)
-            return True
-        if self.energy - delta_h >= self.minimum:
-            self.energy -= delta_h
-            return True
-        return False
+    def request(self, delta_h, where=None):
+        """Pay ΔH [J] for a change of impedance if the tank can; a release (ΔH ≤ 0) fills it.
 
-    def fill(self, dissipated: float) -> None:
-        """Add the harvested share of the energy dissipated over a tick [J] (up to the maximum)."""
-        self.energy = min(self.energy + self.harvest * dissipated, self.maximum)
+        Args:
+            delta_h: ΔH [J], a float for one tank, (B,) for a stacked one.
+            where: stacked tanks only: the (B,) bool rows that ask (the others are left alone
+                and get False); None: every row.
+
+        Returns:
+            Whether the change is allowed (paid, or a release): a bool, or (B,) bools.
+        """
+        if self.batch is None:
+            if delta_h <= 0.0:
+                self.energy = min(self.energy - delta_h, self.maximum)
+                return True
+            if self.energy - delta_h >= self.minimum:
+                self.energy -= delta_h
+                return True
+            return False
+        # Element-wise, no errstate (it would double the cost): a NaN ΔH compares False, so it
+        # is refused and changes nothing; the closed loop runs under np.errstate anyway.
+        release = delta_h <= 0.0
+        paid = self.energy - delta_h
+        ok = paid >= self.minimum
+        ok |= release
+        if where is not None:
+            ok &= where
+        np.minimum(paid, self.maximum, out=paid, where=release)  # a release fills up to T_max
+        np.copyto(self.energy, paid, where=ok)
+        return ok
+
+    def fill(self, dissipated) -> None:
+        """Add the harvested share of the energy dissipated over a tick [J] (up to the maximum).
+
+        Args:
+            dissipated: the energy [J], a float for one tank, (B,) for a stacked one.
+        """
+        if self.batch is None:
+            self.energy = min(self.energy + self.harvest * dissipated, self.maximum)
+            return
+        np.minimum(self.energy + self.harvest * dissipated, self.maximum, out=self.energy)
 
 
 @dataclass

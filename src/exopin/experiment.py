@@ -33,6 +33,7 @@ import numpy as np
 
 from exopin.cli import write_text_atomic
 from exopin.controllers import Controller, TabulatedImpedance
+from exopin.errors import ConfigError, SimulationDiverged
 from exopin.feasibility import demand_report
 from exopin.log import RunLog
 from exopin.metrics import METRIC_KEYS, compute_metrics, stop_metrics
@@ -48,7 +49,7 @@ from exopin.scenario import (
     make_controller,
     uses_impedance,
 )
-from exopin.simulation import World, run
+from exopin.simulation import World, run_batch
 
 
 @dataclass(eq=False)
@@ -116,9 +117,39 @@ def assemble_run(
     return world, make_controller(name, robot, config, impedance)
 
 
-def _run_one(config: Mapping[str, Any], name: str, impedance_file: str | None) -> RunLog:
-    """Build the world and run one controller (in a worker process)."""
-    return run(*assemble_run(config, name, impedance_file))
+def run_controllers(
+    config: Mapping[str, Any], names: Sequence[str], impedance_file: str | None = None
+) -> list[RunLog]:
+    """Run controllers ``names`` in the one world of ``config``, as one batch of the closed loop.
+
+    The world is drawn once and shared (every controller sees the same plant, patient,
+    disturbance and noise, as in separate runs: the draws depend on the seed only), the impedance
+    is designed or loaded once. Each log is bit-identical to that controller's run alone.
+
+    Raises:
+        SimulationDiverged: a run diverged (the first, in the order of ``names``).
+    """
+    robot = build_robot(config)
+    reference = build_reference(config, robot)
+    world = build_world(config, robot, reference)
+    table = None
+    if any(uses_impedance(n) for n in names):
+        design = build_impedance(config, robot, reference.period, impedance_file)
+        table = impedance_table(design, reference.period, world.dt)
+    controllers = [make_controller(n, robot, config, table) for n in names]
+    logs = run_batch([world] * len(controllers), controllers)
+    for log in logs:
+        if isinstance(log, SimulationDiverged):
+            raise log
+    return logs
+
+
+def chunks(names: Sequence[str], size: int) -> list[list[str]]:
+    """``names`` in consecutive batches of at most ``size``."""
+    if int(size) != size or size < 1:
+        raise ConfigError(f"--batch must be a positive integer, got {size!r}")
+    size = int(size)
+    return [list(names[i : i + size]) for i in range(0, len(names), size)]
 
 
 @contextmanager
@@ -152,26 +183,35 @@ def worker_pool(workers: int | None = None, jobs: int | None = None) -> Iterator
     pool.shutdown(wait=True)
 
 
+#: Controllers per batch of a comparison by default (``--batch``): all seven in one batch, chosen
+#: by measurement (``python scripts/benchmark.py``); ``reproduce_paper.py`` runs one batch per
+#: trajectory, one per worker.
+DEFAULT_COMPARISON_BATCH = 7
+
+
 @dataclass(eq=False)
 class PendingComparison:
-    """A comparison whose runs are submitted (or, without a pool, not yet run)."""
+    """A comparison whose batches are submitted (or, without a pool, not yet run)."""
 
     config: Mapping[str, Any]
     controllers: list[str]
     impedance_file: str | None
     scenario: dict[str, Any]
-    futures: dict[str, Future] | None
+    batches: list[list[str]]
+    futures: list[Future] | None
 
     def result(self, progress: Callable[[str], None] | None = None) -> Comparison:
-        """Wait for (or do) every run; ``progress`` is called with each name as its run ends."""
+        """Wait for (or do) every batch; ``progress`` is called with each name as its run ends."""
         out = Comparison(scenario=self.scenario)
-        for name in self.controllers:
+        for i, names in enumerate(self.batches):
             if self.futures is None:
-                out.logs[name] = _run_one(self.config, name, self.impedance_file)
+                logs = run_controllers(self.config, names, self.impedance_file)
             else:
-                out.logs[name] = self.futures[name].result()
-            if progress:
-                progress(name)
+                logs = self.futures[i].result()
+            for name, log in zip(names, logs, strict=True):
+                out.logs[name] = log
+                if progress:
+                    progress(name)
         for name in self.controllers:
             out.metrics[name] = compute_metrics(out.logs[name])
         return out
@@ -182,13 +222,15 @@ def submit_comparison(
     controllers: Sequence[str],
     impedance_file: str | None = None,
     pool: Executor | None = None,
+    batch: int = DEFAULT_COMPARISON_BATCH,
 ) -> PendingComparison:
-    """Check the inputs of a comparison here, then submit its runs to ``pool`` (if any).
+    """Check the inputs of a comparison here, then submit its batches to ``pool`` (if any).
 
     Several comparisons submitted to one pool keep every worker busy until the last run ends
     (``scripts/reproduce_paper.py`` runs its two trajectories so).
     """
     # Validate everything in this process first: a bad input fails before any run starts.
+    parts = chunks(list(controllers), batch)
     robot = build_robot(config)
     reference = build_reference(config, robot)
     build_world(config, robot, reference)
@@ -198,8 +240,8 @@ def submit_comparison(
     scenario = describe_scenario(config, robot, reference, design)
     futures = None
     if pool is not None:
-        futures = {n: pool.submit(_run_one, config, n, impedance_file) for n in controllers}
-    return PendingComparison(config, list(controllers), impedance_file, scenario, futures)
+        futures = [pool.submit(run_controllers, config, names, impedance_file) for names in parts]
+    return PendingComparison(config, list(controllers), impedance_file, scenario, parts, futures)
 
 
 def run_comparison(
@@ -208,6 +250,7 @@ def run_comparison(
     impedance_file: str | None = None,
     workers: int | None = None,
     progress: Callable[[str], None] | None = None,
+    batch: int = DEFAULT_COMPARISON_BATCH,
 ) -> Comparison:
     """Run every controller of ``controllers`` in the world of ``config``.
 
@@ -216,11 +259,13 @@ def run_comparison(
         controllers: controller names (:data:`exopin.scenario.CONTROLLER_NAMES`).
         impedance_file: a designed impedance (``.npz``) for the IMP-* controllers and ASTSM; None
             uses the certified default design.
-        workers: processes (default: one per core, at most one per controller).
+        workers: processes (default: one per core, at most one per batch).
         progress: called with each controller's name when its run ends.
+        batch: controllers per batch of the closed loop (the results do not depend on it).
     """
-    with worker_pool(workers, len(controllers)) as pool:
-        return submit_comparison(config, controllers, impedance_file, pool).result(progress)
+    parts = chunks(list(controllers), batch)
+    with worker_pool(workers, len(parts)) as pool:
+        return submit_comparison(config, controllers, impedance_file, pool, batch).result(progress)
 
 
 def describe_scenario(config, robot, reference, design) -> dict[str, Any]:

@@ -38,9 +38,15 @@ linear region its poles are at z = 1 − ω0·dt (triple), stable for ω0·dt < 
 of the exact exp(−ω0·dt) at the default ω0·dt = 0.2; the constructor refuses ω0·dt ≥ 1.
 Outside the linear region the effective gains are smaller, so the bound still holds.
 Defaults: ω0 = :data:`DEFAULT_OMEGA0`, h = :data:`DEFAULT_H`, b0 from :func:`nominal_b0`.
+
+Batches: :meth:`ExtendedStateObserver.stack` runs B observers (per-run b0, ω0, h; one dt) as
+one, on (B, n) arrays; every operation of a tick is element-wise, so each run of a batch is
+bit-identical to the same run alone (and to the observer built directly).
 """
 
 from __future__ import annotations
+
+from collections.abc import Sequence
 
 import numpy as np
 import pinocchio as pin
@@ -149,12 +155,16 @@ def _per_joint(value: np.typing.ArrayLike, n: int, name: str) -> np.ndarray:
 
 
 class ExtendedStateObserver:
-    """Han's nonlinear third-order ESO, vectorised over the joints.
+    """Han's nonlinear third-order ESO, vectorised over the joints (and over the runs of a batch).
 
     Call :meth:`reset` before a run, then once per control tick :meth:`update` with the measured
     angle y_k and the torque τ_k actually applied over the coming period (after saturation):
     the estimates then predict the state at t_{k+1}. ẑ2 (:attr:`z2`) is the velocity estimate the
     controllers use at the next tick.
+
+    **Batches.** :meth:`stack` makes one observer of B runs (per-run b0, ω0, h; one dt) whose
+    arrays are (B, n); an observer built directly works on (n,) arrays. The update is element-wise,
+    so run b of a batch is bit-identical to the same run alone.
 
     Args:
         b0: nominal input gain per joint [1/(kg·m²)], shape (n,) (see :func:`nominal_b0`).
@@ -163,15 +173,20 @@ class ExtendedStateObserver:
         dt: control period [s] (default 1 ms).
 
     Attributes:
-        z1: estimate of θ [rad], shape (n,).
+        z1: estimate of θ [rad], shape (n,) for one run, (B, n) for a batch.
         z2: estimate of θ̇ [rad/s].
         z3: estimate of the lumped ψ [rad/s²].
-        beta1, beta2, beta3: the gains β1 [1/s], β2 [rad^(1/2)/s²], β3 [rad^(1/4)/s³] per joint.
+        b0, omega0, h: the parameters, (n,) for one run, (B, n) for a batch.
+        beta1, beta2, beta3: the gains β1 [1/s], β2 [rad^(1/2)/s²], β3 [rad^(1/4)/s³] per joint,
+            (n,) for one run, (B, n) for a batch.
+        batch: B for a stacked observer, None for one built directly.
 
     Raises:
         ConfigError: non-positive or mis-shaped b0, ω0, h or dt, or ω0·dt ≥ 1 (forward Euler
             would be inaccurate or unstable: lower ω0 or the control period).
     """
+
+    batch: int | None = None
 
     def __init__(
         self,
@@ -184,34 +199,93 @@ class ExtendedStateObserver:
         if b0_arr.ndim != 1:
             raise ConfigError(f"observer b0 must be one value per joint, got shape {b0_arr.shape}")
         n = b0_arr.shape[0]
-        self.b0 = _per_joint(b0_arr, n, "b0")
-        self.omega0 = _per_joint(omega0, n, "omega0")
-        self.h = _per_joint(h, n, "h")
+        b0_arr = _per_joint(b0_arr, n, "b0")
+        omega0_arr = _per_joint(omega0, n, "omega0")
+        h_arr = _per_joint(h, n, "h")
         if not (np.isfinite(dt) and dt > 0.0):
             raise ConfigError(f"observer dt must be positive, got {dt!r}")
-        if np.any(self.omega0 * dt >= 1.0):
+        if np.any(omega0_arr * dt >= 1.0):
             raise ConfigError(
-                f"observer bandwidth omega0 = {self.omega0.tolist()} rad/s is too high for "
+                f"observer bandwidth omega0 = {omega0_arr.tolist()} rad/s is too high for "
                 f"dt = {dt} s (need omega0*dt < 1); lower omega0 or the control period"
             )
-        self.dt = float(dt)
-        self.n = n
-        self.beta1 = 3.0 * self.omega0
-        self.beta2 = 3.0 * self.omega0**2 * np.sqrt(self.h)
-        self.beta3 = self.omega0**3 * self.h**0.75
-        # The state as one (3, n) array Z = [ẑ1; ẑ2; ẑ3], so that one tick is a few calls on it.
-        self._Z = np.zeros((3, n))
+        beta = (
+            3.0 * omega0_arr,
+            3.0 * omega0_arr**2 * np.sqrt(h_arr),
+            omega0_arr**3 * h_arr**0.75,
+        )
+        self._build(b0_arr, omega0_arr, h_arr, beta, float(dt))
+
+    def _build(
+        self,
+        b0: np.ndarray,
+        omega0: np.ndarray,
+        h: np.ndarray,
+        beta: tuple[np.ndarray, np.ndarray, np.ndarray],
+        dt: float,
+    ) -> None:
+        """Set the parameters ((n,) or (B, n) arrays) and allocate the state and the buffers."""
+        shape = b0.shape
+        self.dt = dt
+        self.n = shape[-1]
+        self.b0, self.omega0, self.h = b0, omega0, h
+        self.beta1, self.beta2, self.beta3 = beta
+        # The state as one (3, n) or (3, B, n) array Z = [ẑ1; ẑ2; ẑ3], so that one tick is a few
+        # element-wise calls on it.
+        self._Z = np.zeros((3,) + shape)
         self.z1, self.z2, self.z3 = self._Z[0], self._Z[1], self._Z[2]
+        self._z12, self._z23 = self._Z[:2], self._Z[1:]  # [ẑ1; ẑ2] and [ẑ2; ẑ3]
         # fal(ε, σ, h) = ε max(|ε|, h)^(σ−1) for σ = 1, 1/2, 1/4 (σ = 1: ε itself), times dt β_i.
-        self._exponents = np.array([[0.0], [-0.5], [-0.75]])
-        self._dt_beta = dt * np.array([self.beta1, self.beta2, self.beta3])
-        self._shift = dt * np.eye(3, k=1)  # dt [ẑ2; ẑ3; 0] = shift @ Z
-        self._dt_b0 = dt * self.b0
-        self._corr = np.zeros((3, n))
-        self._drift = np.zeros((3, n))
-        self._err = np.zeros(n)
-        self._mag = np.zeros(n)
-        self._tmp = np.zeros(n)
+        self._exponents = np.array([0.0, -0.5, -0.75]).reshape((3,) + (1,) * len(shape))
+        self._dt_beta = dt * np.array(beta)
+        self._dt_b0 = dt * b0
+        self._corr = np.zeros((3,) + shape)
+        self._drift = np.zeros((2,) + shape)
+        self._err = np.zeros(shape)
+        self._mag = np.zeros(shape)
+        self._tmp = np.zeros(shape)
+
+    @classmethod
+    def stack(cls, members: Sequence[ExtendedStateObserver]) -> ExtendedStateObserver:
+        """One observer that runs ``members`` as a batch, in order (the members are unchanged).
+
+        b0, ω0, h (hence β1..β3) are per run, stacked to (B, n); the joint count and dt must
+        agree. The stacked observer's state is (B, n) after :meth:`reset`.
+
+        Raises:
+            ConfigError: an empty batch, a member that is not an ExtendedStateObserver (or is
+                itself stacked), or members that differ in the joint count or dt.
+        """
+        members = list(members)
+        if not members:
+            raise ConfigError("a batch needs at least one member")
+        for member in members:
+            if type(member) is not cls:
+                raise ConfigError(
+                    f"a batch of {cls.__name__} cannot hold a {type(member).__name__}: batch "
+                    "observers of one class together"
+                )
+            if member.batch is not None:
+                raise ConfigError("a stacked observer cannot be a member of a batch: stack runs")
+        for attribute, what in (("n", "joint count n"), ("dt", "control period dt")):
+            values = [getattr(m, attribute) for m in members]
+            if any(v != values[0] for v in values[1:]):
+                raise ConfigError(
+                    f"the members of a batch differ in the observer's {what} ({values[0]!r} and "
+                    f"{next(v for v in values if v != values[0])!r}); it is not a per-run "
+                    "parameter: run them in separate batches"
+                )
+        new = cls.__new__(cls)
+        rows = {name: np.stack([getattr(m, name) for m in members]) for name in _PER_RUN}
+        new._build(
+            rows["b0"],
+            rows["omega0"],
+            rows["h"],
+            (rows["beta1"], rows["beta2"], rows["beta3"]),
+            members[0].dt,
+        )
+        new.batch = len(members)
+        return new
 
     def reset(
         self,
@@ -229,30 +303,41 @@ class ExtendedStateObserver:
         e2(0) e^(−ω0 t) (1 + ω0 t − (ω0 t)²) (all three poles at −ω0; paper Fig 4).
 
         Args:
-            q0: initial angle estimate ẑ1 [rad], shape (n,) or a scalar.
-            qd0: initial velocity estimate ẑ2 [rad/s]; None: 0.
-            psi0: initial estimate of the lumped ψ, ẑ3 [rad/s²]; None: 0.
+            q0: initial angle estimate ẑ1 [rad], shape (n,) for one run, (B, n) for a batch (or
+                anything that broadcasts to it, e.g. a scalar).
+            qd0: initial velocity estimate ẑ2 [rad/s], same shapes; None: 0.
+            psi0: initial estimate of the lumped ψ, ẑ3 [rad/s²], same shapes; None: 0.
         """
-        self.z1[:] = q0
-        self.z2[:] = 0.0 if qd0 is None else qd0
-        self.z3[:] = 0.0 if psi0 is None else psi0
+        self.z1[...] = q0
+        self.z2[...] = 0.0 if qd0 is None else qd0
+        self.z3[...] = 0.0 if psi0 is None else psi0
 
     def update(self, y: np.ndarray, tau: np.ndarray) -> None:
         """Advance the estimates by one control period (forward Euler).
 
+        Every operation is element-wise (no matrix product), so the rows of a batch do not
+        interact and a row's result does not depend on the batch size; a NaN or inf in one run's
+        input stays in that run. (An inf gives numpy's "invalid value" RuntimeWarning, not an
+        error, unless numpy is set to raise; the closed loop runs under ``np.errstate(invalid=
+        "ignore", ...)``. The per-tick ``errstate`` here would cost 1.6 µs, 15 % of the tick.)
+
         Args:
-            y: measured joint angles [rad], shape (n,).
-            tau: torque applied over this period, after saturation [N·m], shape (n,).
+            y: measured joint angles [rad], shape (n,) for one run, (B, n) for a batch.
+            tau: torque applied over this period, after saturation [N·m], same shape.
         """
-        err, mag, corr = self._err, self._mag, self._corr
+        err, mag, corr, drift = self._err, self._mag, self._corr, self._drift
         np.subtract(self.z1, y, out=err)
         np.abs(err, out=mag)
         np.maximum(mag, self.h, out=mag)
         np.power(mag, self._exponents, out=corr)
         corr *= err  # rows: ε, fal(ε, 1/2, h), fal(ε, 1/4, h)  (the formula of _fal_core)
         corr *= self._dt_beta
-        np.dot(self._shift, self._Z, out=self._drift)  # dt [ẑ2; ẑ3; 0], the old values
-        self._Z += self._drift
+        np.multiply(self._z23, self.dt, out=drift)  # dt [ẑ2; ẑ3], the old values
+        self._z12 += drift
         self._Z -= corr
         np.multiply(self._dt_b0, tau, out=self._tmp)
         self.z2 += self._tmp
+
+
+#: The per-run parameters of an observer, stacked along a leading axis in a batch.
+_PER_RUN = ("b0", "omega0", "h", "beta1", "beta2", "beta3")

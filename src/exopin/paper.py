@@ -14,6 +14,7 @@ import numpy as np
 from exopin.cli import atomic_path, write_text_atomic
 from exopin.errors import ConfigError
 from exopin.experiment import (
+    DEFAULT_COMPARISON_BATCH,
     STOP_MARK,
     format_table,
     stop_notes,
@@ -56,8 +57,12 @@ def reproduce(
     workers: int | None = None,
     progress: Callable[[str], None] | None = None,
     gallery: str | Path | None = None,
+    batch: int = DEFAULT_COMPARISON_BATCH,
 ) -> str:
     """Run all seven controllers on both trajectories; write every output; return the report.
+
+    The runs go in batches of ``batch`` controllers of one trajectory (default: one batch of all
+    seven per trajectory, one per worker); the results do not depend on it.
 
     The fourteen runs, the figures and the log files share one pool of ``workers`` processes
     (default one per core): the second trajectory's runs start as soon as a worker is free.
@@ -86,7 +91,10 @@ def reproduce(
         cfg["scenario"] = {**cfg["scenario"], "trajectory": trajectory}
         configs[trajectory] = cfg
     with worker_pool(workers) as pool:
-        pending = {t: submit_comparison(c, CONTROLLER_NAMES, pool=pool) for t, c in configs.items()}
+        pending = {
+            t: submit_comparison(c, CONTROLLER_NAMES, pool=pool, batch=batch)
+            for t, c in configs.items()
+        }
         comparisons = {}
         for trajectory, started in pending.items():
             comparisons[trajectory] = started.result(progress)

@@ -19,6 +19,8 @@ resolve the discontinuous sign of θ̇ (stiction is not modelled).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 import pinocchio as pin
 
@@ -43,10 +45,16 @@ class Plant:
             joint and the Coulomb smoothing velocity v_ε [rad/s]; None: no friction.
 
     Attributes:
-        q: joint angles θ [rad] (owned by the plant; copy to keep).
+        q: joint angles θ [rad] (owned by the plant; copy to keep), shape (nq,), or (B, nq) for
+            a batch (:meth:`stack`).
         v: joint velocities θ̇ [rad/s].
         t: simulated time [s].
+        batch: B for a stacked plant, None for one run.
+        active: for a batch, a (B,) bool mask of the runs being integrated (the closed loop
+            clears a run's entry when it diverges; its state is then frozen).
     """
+
+    batch: int | None = None
 
     def __init__(
         self,
@@ -110,11 +118,99 @@ class Plant:
         self.v = np.zeros(model.nv)
         self.t = 0.0
 
+    @classmethod
+    def stack(cls, plants: Sequence[Plant]) -> Plant:
+        """One plant that integrates ``plants`` (their models may differ: B sampled plants) together.
+
+        Every member must share the step, the substeps, the joint structure (nq, nv, the
+        actuated joints) and whether it has springs or friction; the effort limits, springs and
+        friction are per run. Each RK4 stage calls ``pinocchio.aba`` once per run on that run's
+        own model (Pinocchio stays the plant); the rest of the step is element-wise on (B, nv)
+        arrays, so run b is bit-identical to the same plant alone.
+
+        Raises:
+            ConfigError: an empty list or members that differ in structure.
+        """
+        plants = list(plants)
+        if not plants:
+            raise ConfigError("a batch of plants needs at least one member")
+        first = plants[0]
+        for other in plants[1:]:
+            same = (
+                other.dt == first.dt
+                and other.substeps == first.substeps
+                and other.model.nq == first.model.nq
+                and other.model.nv == first.model.nv
+                and np.array_equal(
+                    -1 if other.actuated is None else other.actuated,
+                    -1 if first.actuated is None else first.actuated,
+                )
+                and (other._spring is None) == (first._spring is None)
+                and (other._friction is None) == (first._friction is None)
+            )
+            if not same:
+                raise ConfigError(
+                    "the plants of a batch must share dt, substeps, the joints and whether they "
+                    "have springs or friction; run the others in another batch"
+                )
+        out = cls.__new__(cls)
+        out.__dict__.update(first.__dict__)
+        out.batch = len(plants)
+        out.models = [p.model for p in plants]
+        out.datas = [p.model.createData() for p in plants]
+        out.effort_limit = np.stack([p.effort_limit for p in plants])
+        out._neg_limit = -out.effort_limit
+        if first._spring is not None:
+            out._spring = tuple(np.stack([p._spring[i] for p in plants]) for i in range(3))
+        if first._friction is not None:
+            out._friction = (
+                np.stack([p._friction[0] for p in plants]),
+                np.stack([p._friction[1] for p in plants]),
+                np.array([[p._friction[2]] for p in plants]),
+            )
+        out.q = np.stack([p.q for p in plants])
+        out.v = np.stack([p.v for p in plants])
+        out.active = np.ones(out.batch, dtype=bool)
+        out._all_active = True
+        out._aba = out._aba_batch
+        return out
+
+    def _aba(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """θ̈ = ABA(θ, θ̇, τ) of the model (one run)."""
+        return pin.aba(self.model, self.data, q, v, tau)
+
+    def _aba_batch(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """θ̈ of every active run of a batch, one ABA call on each run's own model; 0 elsewhere.
+
+        (Pinocchio's ``abaInParallel`` takes one model per thread, not per column, so it cannot
+        integrate B sampled plants; a loop of ``pinocchio.aba`` over the runs' own models can.)
+        """
+        aba = pin.aba
+        if self._all_active:
+            return np.array(
+                [aba(*args) for args in zip(self.models, self.datas, q, v, tau, strict=True)]
+            )
+        out = np.zeros_like(q)
+        models, datas = self.models, self.datas
+        for b in np.flatnonzero(self.active).tolist():
+            out[b] = aba(models[b], datas[b], q[b], v[b], tau[b])
+        return out
+
+    def deactivate(self, b: int) -> None:
+        """Stop integrating run b of a batch (diverged): its state is frozen from now on."""
+        self.active[b] = False
+        self._all_active = False
+        self.v[b] = 0.0
+
     def reset(self, q0: np.ndarray, v0: np.ndarray | None = None, t0: float = 0.0) -> None:
-        """Set the state θ, θ̇ and the time."""
-        self.q = np.array(q0, dtype=float).reshape(self.model.nq)
-        self.v = np.zeros(self.model.nv) if v0 is None else np.array(v0, dtype=float)
+        """Set the state θ, θ̇ ((nq,), or (B, nq) for a batch) and the time."""
+        shape = (self.model.nq,) if self.batch is None else (self.batch, self.model.nq)
+        self.q = np.array(np.broadcast_to(np.asarray(q0, dtype=float), shape))
+        self.v = np.zeros(shape) if v0 is None else np.array(np.broadcast_to(v0, shape), float)
         self.t = float(t0)
+        if self.batch is not None:
+            self.active = np.ones(self.batch, dtype=bool)
+            self._all_active = True
 
     def saturate(self, tau: np.ndarray) -> np.ndarray:
         """Clip a torque to the actuator limits [N·m]."""
@@ -122,7 +218,7 @@ class Plant:
 
     def acceleration(self, q: np.ndarray, v: np.ndarray, generalized_force: np.ndarray):
         """θ̈ from ABA for the total joint torque (actuator + interaction − disturbance)."""
-        return pin.aba(self.model, self.data, q, v, generalized_force)
+        return self._aba(q, v, generalized_force)
 
     def step(
         self,
@@ -144,25 +240,25 @@ class Plant:
         if tau_d is not None:
             u = u - tau_d
         if self.actuated is not None:
-            full = np.zeros(self.model.nv)
-            full[self.actuated] = u
+            full = np.zeros((*np.shape(u)[:-1], self.model.nv))
+            full[..., self.actuated] = u
             u = full
         if self._spring is not None:
             return self._step_with_springs(u, applied)
         h = self.dt / self.substeps
         hh, h2_6 = 0.5 * h, h * h / 6.0
-        model, data = self.model, self.data
+        aba = self._aba
         q, v = self.q, self.v
         for _ in range(self.substeps):
             # Classical RK4 for q̈ = f(q, q̇), with the position stages written in terms of the
             # accelerations: v2 = v + h/2 a1, v3 = v + h/2 a2, v4 = v + h a3, so that
             # q_{k+1} = q + h v + h²/6 (a1 + a2 + a3) (the same method, fewer array operations).
-            a1 = pin.aba(model, data, q, v, u)
+            a1 = aba(q, v, u)
             q2 = q + hh * v
-            a2 = pin.aba(model, data, q2, v + hh * a1, u)
-            a3 = pin.aba(model, data, q2 + (hh * hh) * a1, v + hh * a2, u)
+            a2 = aba(q2, v + hh * a1, u)
+            a3 = aba(q2 + (hh * hh) * a1, v + hh * a2, u)
             qhv = q + h * v
-            a4 = pin.aba(model, data, qhv + (h * hh) * a2, v + h * a3, u)
+            a4 = aba(qhv + (h * hh) * a2, v + h * a3, u)
             q = qhv + h2_6 * (a1 + a2 + a3)
             v = v + (h / 6.0) * (a1 + 2.0 * (a2 + a3) + a4)
         self.q, self.v = q, v
@@ -176,18 +272,18 @@ class Plant:
         """
         neg_k, rest, neg_b = self._spring
         h = self.dt / self.substeps
-        model, data = self.model, self.data
+        aba = self._aba
         if self._friction is None:
 
             def f(q, v):
-                return pin.aba(model, data, q, v, u + neg_k * (q - rest) + neg_b * v)
+                return aba(q, v, u + neg_k * (q - rest) + neg_b * v)
 
         else:
             neg_visc, neg_coul, inv_eps = self._friction
 
             def f(q, v):
                 tau = u + neg_k * (q - rest) + (neg_b + neg_visc) * v
-                return pin.aba(model, data, q, v, tau + neg_coul * np.tanh(v * inv_eps))
+                return aba(q, v, tau + neg_coul * np.tanh(v * inv_eps))
 
         q, v = self.q, self.v
         for _ in range(self.substeps):
@@ -208,7 +304,7 @@ class Plant:
         """θ and θ̇ of the actuated joints (the plant's own arrays when every joint is actuated)."""
         if self.actuated is None:
             return self.q, self.v
-        return self.q[self.actuated], self.v[self.actuated]
+        return self.q[..., self.actuated], self.v[..., self.actuated]
 
     def spring_energy(self) -> float:
         """Potential energy stored in the passive springs [J]."""

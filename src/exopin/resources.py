@@ -67,6 +67,10 @@ SUBSTEP_S = 2.5e-5
 RUN_OVERHEAD_S = 0.3
 #: Work estimated longer than this gets a warning [s].
 LONG_WORK_S = 600.0
+#: Runs per batch of a study by default (``--batch``): chosen by measurement
+#: (``python scripts/benchmark.py``: the cost per run and tick stops falling at about this size,
+#: while a smaller batch balances the work better over the workers).
+DEFAULT_BATCH = 32
 DEFAULT_MAX_MEMORY_GB = 4.0
 DEFAULT_MAX_HOURS = 24.0
 MEMORY_ENV = "EXOPIN_MAX_MEMORY_GB"
@@ -227,7 +231,7 @@ def check_run(size: RunSize, processes: int = 1) -> None:
         raise ConfigError(
             f"this run would need about {format_bytes(need)} of memory{each}, more than "
             f"{why}: {_what_to_change(size)}"
-            + (", or use fewer --workers" if processes > 1 else "")
+            + (", or use fewer --workers or a smaller --batch" if processes > 1 else "")
             + f" (or set {MEMORY_ENV} to allow more)"
         )
     # Time: one run alone longer than the bound can never finish in it, whatever the workers.
@@ -243,7 +247,12 @@ def check_run(size: RunSize, processes: int = 1) -> None:
 
 
 def check_work(
-    size: RunSize, runs: int, workers: int = 1, keep_logs: bool = False, what: str = "the work"
+    size: RunSize,
+    runs: int,
+    workers: int = 1,
+    keep_logs: bool = False,
+    what: str = "the work",
+    batch: int = 1,
 ) -> float:
     """Check ``runs`` runs of ``size`` on ``workers`` processes; warn if long; return seconds.
 
@@ -253,6 +262,7 @@ def check_work(
         workers: processes running them at once.
         keep_logs: the caller keeps every run's log until the end (a comparison does).
         what: names the work in messages ("the study", "the comparison").
+        batch: runs each worker advances together (their memory is held at once).
 
     Raises:
         ConfigError: the memory of the runs running at once (and the kept logs) is above the
@@ -262,7 +272,7 @@ def check_work(
     if runs == 0:
         return 0.0
     parallel = max(1, min(int(workers), runs))
-    check_run(size, parallel)
+    check_run(size, max(1, min(int(workers) * max(int(batch), 1), runs)))
     if keep_logs:
         need = size.memory_bytes * parallel + size.log_bytes * runs
         bound, why = memory_limit()
@@ -329,6 +339,24 @@ def cap_workers(workers: int | None, jobs: int | None = None, option: str = "--w
     if jobs is not None:
         count = min(count, max(int(jobs), 1))
     return max(count, 1)
+
+
+def check_batch(batch: Any, option: str = "--batch") -> int:
+    """``batch`` (runs advanced together by one closed loop) as an int >= 1.
+
+    Raises:
+        ConfigError: it is not a whole number >= 1.
+    """
+    try:
+        ok = not isinstance(batch, bool) and int(batch) == batch and batch >= 1
+    except (TypeError, ValueError, OverflowError):
+        ok = False
+    if not ok:
+        raise ConfigError(
+            f"{option} must be at least 1, got {batch!r} (a whole number of runs advanced "
+            "together; the results do not depend on it)"
+        )
+    return int(batch)
 
 
 def check_workers(workers: Any, option: str = "--workers") -> int:

@@ -46,6 +46,14 @@ Crossings of the URDF velocity limits by the measured (observer) velocity are re
 Every event (its kind, joint, time, whether it stopped the robot and the measured value) goes to
 :attr:`SafetySupervisor.events` and from there to the run's log and metrics.
 
+Batches: :meth:`SafetySupervisor.stack` makes one supervisor that watches B runs at once (the
+arrays of :meth:`~SafetySupervisor.step` are (n,) for one run, (B, n) for a batch). The thresholds
+are per run; the times (they set the counters' and rings' sizes) and the stop mode are shared.
+The common tick is one stacked comparison for the whole batch; the counting, the stops and the
+events are per run, and a run that has stopped no longer counts (its interaction, saturation,
+range-of-motion and chattering thresholds become infinite), so every run of a batch behaves bit
+for bit as it would alone.
+
 Defaults (configs/default.toml, ``[safety]``): reasoned from the default scenario, where a rigid
 position controller meets peak interaction torques of about 22 N·m (hip flexion and knee), no
 controller saturates for more than 16 ticks within any half second, and the largest mean torque
@@ -57,6 +65,7 @@ something abnormal, not a stiff or a sliding-mode controller.
 from __future__ import annotations
 
 import warnings
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -160,10 +169,21 @@ class SafetySupervisor:
             (the observer's ω0); None: 1/dt. With ``inertia``, B_s,j is capped at
             κ·min(ω_j, 1/dt)·I_j (κ = :data:`DAMPING_BANDWIDTH_FRACTION`) with a warning.
 
+    Attributes:
+        batch: B for a supervisor made by :meth:`stack`, None for one built directly.
+        stopped: whether the run has been stopped (bool; for a batch a (B,) bool array).
+        stop_time: the time of the stop [s] (NaN: none; for a batch a (B,) array).
+        events: the run's :class:`SafetyEvent` list (for a batch a list of B lists).
+
+    The per-joint thresholds (``tau_e_limit``, ``rom_lower``, ``effort_limit``, ``damping``...)
+    are (n,) for one run and (B, n) for a batch.
+
     Raises:
         ConfigError: a negative time or threshold, a saturation window shorter than t_sat, a
             non-positive chattering limit, window, inertia or bandwidth, or an unknown stop mode.
     """
+
+    batch: int | None = None
 
     def __init__(
         self,
@@ -239,22 +259,117 @@ class SafetySupervisor:
         self.chattering_window = float(chattering_window)
         self.stop_mode, self.ramp_time = stop_mode, float(ramp_time)
         self.damping_applied = self.damping.copy()
+        self.batch = None
+        self._lead: tuple[int, ...] = ()
         self._warned_dt: float | None = None
-        self.events: list[SafetyEvent] = []
-        self.stopped = False
-        self.stop_time = np.nan
+        self._clear()
+
+    #: The options every member of a batch must share (they size the counters and rings).
+    _SHARED = (
+        ("tau_e_time", "safety.interaction_time"),
+        ("saturation_time", "safety.saturation_time"),
+        ("saturation_window", "safety.saturation_window"),
+        ("chattering_limit", "safety.chattering_limit"),
+        ("chattering_window", "safety.chattering_window"),
+        ("stop_mode", "safety.stop_mode"),
+        ("ramp_time", "safety.ramp_time"),
+    )
+
+    @classmethod
+    def stack(cls, members: Sequence[SafetySupervisor]) -> SafetySupervisor:
+        """One supervisor that watches the runs of ``members`` as a batch, in order.
+
+        The thresholds become (B, n) arrays (a member without velocity limits, inertia or
+        velocity bandwidth gets inf there, which means the same: no report, no cap, 1/dt). The
+        members are not modified; :meth:`reset` the stacked supervisor before a run.
+
+        Raises:
+            ConfigError: members of another class, other joints, or a different interaction or
+                saturation time, saturation window, chattering limit or window, stop mode or
+                ramp time (these size the counters or are not per run: run such members in
+                separate batches).
+        """
+        from exopin.controllers.base import check_members, same_option
+
+        members = check_members(members, cls)
+        same_option(members, "joint_names", "safety joint names")
+        for attribute, what in cls._SHARED:
+            same_option(members, attribute, what)
+        first = members[0]
+        new = object.__new__(cls)
+        new.joint_names = first.joint_names
+        n = len(first.joint_names)
+
+        def rows(attribute, fill=None):
+            values = [getattr(m, attribute) for m in members]
+            if fill is not None and all(v is None for v in values):
+                return None
+            return np.stack([np.full(n, fill) if v is None else v for v in values]).astype(float)
+
+        for attribute in ("tau_e_limit", "rom_lower", "rom_upper", "effort_limit", "damping"):
+            setattr(new, attribute, rows(attribute))
+        for attribute in ("velocity_limit", "inertia", "velocity_bandwidth"):
+            setattr(new, attribute, rows(attribute, np.inf))
+        for attribute, _ in cls._SHARED:
+            setattr(new, attribute, getattr(first, attribute))
+        new.damping_applied = new.damping.copy()
+        new.batch = len(members)
+        new._lead = (new.batch,)
+        new._warned_dt = None
+        new._clear()
+        return new
+
+    # ------------------------------------------------------------------ per-run results
+
+    @property
+    def stopped(self) -> bool | np.ndarray:
+        """Whether the run was stopped (a (B,) bool array for a batch)."""
+        if self.batch is None:
+            return bool(self._stopped[0])
+        return self._stopped.copy()
+
+    @property
+    def stop_time(self) -> float | np.ndarray:
+        """The stop's time [s], NaN if none (a (B,) array for a batch)."""
+        if self.batch is None:
+            return float(self._stop_time[0])
+        return self._stop_time[:, 0].copy()
+
+    @property
+    def events(self) -> list[SafetyEvent] | list[list[SafetyEvent]]:
+        """The events of the last run (for a batch: one list per run)."""
+        return self._events[0] if self.batch is None else self._events
+
+    def event_dicts(self) -> list[dict[str, object]] | list[list[dict[str, object]]]:
+        """The events of the last run, as JSON-friendly dicts (for a batch: one list per run)."""
+        lists = [[e.as_dict() for e in events] for events in self._events]
+        return lists[0] if self.batch is None else lists
+
+    def _clear(self) -> None:
+        """No stop, no event (B runs of them for a batch)."""
+        runs = 1 if self.batch is None else self.batch
+        self._events: list[list[SafetyEvent]] = [[] for _ in range(runs)]
+        self._stopped = np.zeros(runs, dtype=bool)
+        self._stop_time = np.full(self._lead + (1,), np.nan)  # (1,) or (B, 1)
+        self._t_stop = np.nan  # one run: the stop time as a Python float
+        self._live = np.ones(self._lead + (1,), dtype=bool)  # not stopped
+        self._dead = np.zeros(self._lead + (1,), dtype=bool)  # stopped
+        self._any_stopped = False
+        self._n_stopped = 0
+
+    # ------------------------------------------------------------------ the run
 
     def damping_cap(self, dt: float) -> np.ndarray:
         """The largest damping-mode B_j that stays clear of ringing [N·m·s/rad] (inf: no cap).
 
         κ·min(ω_j, 1/dt)·I_j with κ = :data:`DAMPING_BANDWIDTH_FRACTION`: B_j/I_j, the rate at
         which the stopped joint's velocity decays, a quarter of the velocity estimate's bandwidth
-        (B_j·dt/I_j ≤ κ, far from the flip at 1).
+        (B_j·dt/I_j ≤ κ, far from the flip at 1). Shape (n,) for one run, (B, n) for a batch.
         """
-        n = len(self.joint_names)
+        shape = self._lead + (len(self.joint_names),)
         if self.inertia is None:
-            return np.full(n, np.inf)
-        bandwidth = np.full(n, 1.0 / dt)
+            return np.full(shape, np.inf)
+        bandwidth = np.full(shape, 1.0 / dt)
         if self.velocity_bandwidth is not None:
             bandwidth = np.minimum(bandwidth, self.velocity_bandwidth)
         return DAMPING_BANDWIDTH_FRACTION * bandwidth * self.inertia
@@ -262,19 +377,22 @@ class SafetySupervisor:
     def reset(self, dt: float) -> None:
         """Clear the counters and events before a run with control period dt [s]."""
         n = len(self.joint_names)
+        shape = self._lead + (n,)  # (n,) or (B, n)
         self.dt = float(dt)
         # Ticks a condition must hold: ⌈t/dt⌉ (at least 1), with a guard against rounding.
         self._hold_e = max(1, int(np.ceil(self.tau_e_time / dt - 1e-9)))
         sat = self.saturation_time
         self._hold_sat = np.inf if not np.isfinite(sat) else max(1, int(np.ceil(sat / dt - 1e-9)))
-        self._count_e = np.zeros(n)
-        # The saturation window: a ring of the last W ticks' flags and the count of True in it.
+        self._count_e = np.zeros(shape)
+        # The saturation window: a ring of the last W ticks' flags and the count of True in it
+        # (one ring index for every run: a run's ring is all zeros while it does not count, and
+        # then where the window starts does not matter).
         window = 1  # no saturation check: no window to keep
         if np.isfinite(sat):
             window = max(self._hold_sat, int(np.ceil(self.saturation_window / dt - 1e-9)))
-        self._sat_ring = np.zeros((window, n), dtype=np.int64)
+        self._sat_ring = np.zeros((window,) + shape, dtype=np.int64)
         self._sat_index = 0
-        self._count_sat = np.zeros(n, dtype=np.int64)
+        self._count_sat = np.zeros(shape, dtype=np.int64)
         self._counting = False
         # One comparison per tick of the stacked rows [|τ_e|, |τ_cmd|, |θ − mid|, |θ̂̇|] against
         # [τ̄_e, the effort limit (≥ as >: its next float down), half the range, θ̇_max].
@@ -282,38 +400,42 @@ class SafetySupervisor:
         finite = np.isfinite(lo) & np.isfinite(hi)
         self._mid = 0.5 * (np.where(finite, lo, 0.0) + np.where(finite, hi, 0.0))
         half = np.where(finite, 0.5 * (hi - lo), np.inf)
-        vel = np.full(n, np.inf) if self.velocity_limit is None else self.velocity_limit
+        vel = np.full(shape, np.inf) if self.velocity_limit is None else self.velocity_limit
         limit = np.nextafter(self.effort_limit, 0.0)
         self._thresholds = np.array([self.tau_e_limit, limit, half, vel], dtype=float)
-        self._rows = np.zeros((4, n))
-        self._flags = np.zeros((4, n), dtype=bool)
+        self._rows = np.zeros((4,) + shape)
+        self._flags = np.zeros((4,) + shape, dtype=bool)
         # The chattering watch: the raw commands of one block (row 0: the last of the previous
         # block, zero before the run), their |Δτ| sums per block in a ring of CHATTERING_BLOCKS.
         block = max(1, int(round(self.chattering_window / dt / CHATTERING_BLOCKS)))
         span = CHATTERING_BLOCKS * block * dt  # the window as the blocks cover it [s]
         self._chat_span = span
-        self._block = np.zeros((block + 1, n))
-        self._clipped = np.zeros((block + 1, n))
-        self._deltas = np.zeros((block, n))
-        self._block_sums = np.zeros((CHATTERING_BLOCKS, n))
+        self._block = np.zeros((block + 1,) + shape)
+        self._clipped = np.zeros((block + 1,) + shape)
+        self._deltas = np.zeros((block,) + shape)
+        self._partial = np.zeros((block,) + shape)  # running sums: the block's Σ in tick order
+        self._block_sums = np.zeros((CHATTERING_BLOCKS,) + shape)
         self._block_ring = 0
-        self._window_sum = np.zeros(n)
+        self._window_sum = np.zeros(shape)
         self._neg_limit = -self.effort_limit
-        self._chat_flags = np.zeros(n, dtype=bool)
+        self._chat_flags = np.zeros(shape, dtype=bool)
         self._block_last = block
         self._chat_threshold = self.chattering_limit * self.effort_limit * span  # Σ|Δτ| [N·m]
         self._block_index = 1 if np.isfinite(self.chattering_limit) else -1
-        self._out = np.zeros(n)
-        self._tau_stop = np.zeros(n)
+        self._out = np.zeros(shape)
+        self._tau_stop = np.zeros(shape)
+        self._frac = np.zeros(self._lead + (1,))
+        self._clear()
         cap = self.damping_cap(dt)
         self.damping_applied = np.minimum(self.damping, cap)
         capped = self.damping > cap
         if capped.any() and self._warned_dt != dt:
             self._warned_dt = float(dt)
+            damping, caps, hits = self._runs(self.damping, cap, capped)
             joints = ", ".join(
-                f"{name} {b:g} > {c:.3g}"
-                for name, b, c, hit in zip(self.joint_names, self.damping, cap, capped, strict=True)
-                if hit
+                ("" if self.batch is None else f"run {b}: ")
+                + f"{self.joint_names[j]} {damping[b, j]:g} > {caps[b, j]:.3g}"
+                for b, j in zip(*np.nonzero(hits), strict=True)
             )
             warnings.warn(
                 f"safety.damping too high for the joint's inertia ({joints} N·m·s/rad): the "
@@ -322,16 +444,43 @@ class SafetySupervisor:
                 UserWarning,
                 stacklevel=2,
             )
-        self.events = []
-        self.stopped = False
-        self.stop_time = np.nan
 
-    def _stop(self, kind: str, j: int, t: float, value: float, tau: np.ndarray) -> None:
-        self.events.append(SafetyEvent(kind, self.joint_names[j], float(t), True, value))
-        if not self.stopped:
-            self.stopped = True
-            self.stop_time = float(t)
-            self._tau_stop[:] = tau
+    def _runs(self, *arrays: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Views of (..., n) arrays with the runs' axis before the joints: (..., 1, n) for one run.
+
+        Made on demand (the rare path), so that they are views of the state after a copy too.
+        """
+        if self.batch is not None:
+            return arrays
+        return tuple(np.asarray(a)[..., None, :] for a in arrays)
+
+    def _stop(self, b: int, kind: str, j: int, t: float, value: float, tau_cmd: np.ndarray) -> None:
+        """Stop run b (not yet stopped) at t: its event, its stop torque; it no longer counts."""
+        self._events[b].append(SafetyEvent(kind, self.joint_names[j], float(t), True, value))
+        self._stopped[b] = True
+        self._live[b] = False
+        self._dead[b] = True
+        self._stop_time[b] = t
+        self._t_stop = float(t)
+        tau_stop, tau_cmd, thresholds, chat_threshold, count_e, count_sat, ring = self._runs(
+            self._tau_stop,
+            tau_cmd,
+            self._thresholds,
+            self._chat_threshold,
+            self._count_e,
+            self._count_sat,
+            self._sat_ring,
+        )
+        tau_stop[b] = tau_cmd[b]
+        # A stopped run watches only its velocity: its counters empty, its other thresholds inf.
+        thresholds[:3, b] = np.inf
+        chat_threshold[b] = np.inf
+        count_e[b] = 0.0
+        count_sat[b] = 0
+        ring[:, b] = 0
+        self._any_stopped = True
+        self._n_stopped += 1
+        if self._n_stopped == len(self._stopped):
             self._block_index = -1  # the chattering watch ends with the controller's torque
 
     def step(
@@ -339,8 +488,12 @@ class SafetySupervisor:
     ) -> np.ndarray:
         """Check one tick and return the torque to command [N·m] (``tau_cmd`` unless stopped).
 
+        Every array is (n,) for one run, (B, n) for a batch: the rows of the stopped runs are
+        their stop torque, the others ``tau_cmd``'s (``tau_cmd`` itself while no run has
+        stopped; otherwise an array the supervisor owns: copy it to keep it).
+
         Args:
-            t: time [s].
+            t: time [s] (shared by the runs of a batch).
             q: measured joint angles [rad].
             qd: estimated joint velocities [rad/s] (the observer's ẑ2).
             tau_e: measured interaction torque [N·m].
@@ -363,51 +516,89 @@ class SafetySupervisor:
                 self._chattering(t, tau_cmd)
             else:
                 self._block_index = i + 1
-        if not self.stopped:
+        if not self._any_stopped:
             return tau_cmd
         out = self._out
+        if self._n_stopped == 1 == len(self._stopped):  # one run (a batch of one): it stopped
+            if self.stop_mode == "ramp":
+                rt = self.ramp_time
+                fraction = 1.0 - (t - self._t_stop) / rt if rt > 0 else 0.0
+                np.multiply(self._tau_stop, max(fraction, 0.0), out=out)
+            else:
+                np.multiply(qd, self.damping_applied, out=out)
+                np.negative(out, out=out)
+            return out
+        # A batch: the same arithmetic on the stopped rows only (the others get tau_cmd).
+        dead = self._dead
         if self.stop_mode == "ramp":
-            fraction = 1.0 - (t - self.stop_time) / self.ramp_time if self.ramp_time > 0 else 0.0
-            np.multiply(self._tau_stop, max(fraction, 0.0), out=out)
+            frac = self._frac
+            if self.ramp_time > 0:
+                np.subtract(t, self._stop_time, out=frac)  # NaN on the running rows: unused
+                np.divide(frac, self.ramp_time, out=frac)
+                np.subtract(1.0, frac, out=frac)
+                np.maximum(frac, 0.0, out=frac)
+            np.multiply(self._tau_stop, frac, out=out, where=dead)
         else:
-            np.multiply(qd, self.damping_applied, out=out)
-            np.negative(out, out=out)
+            np.multiply(qd, self.damping_applied, out=out, where=dead)
+            np.negative(out, out=out, where=dead)
+        if self._n_stopped < len(self._stopped):
+            np.copyto(out, tau_cmd, where=self._live)
         return out
 
     def _check(self, t, q, qd, tau_e, tau_cmd) -> None:
-        """Count the held conditions, stop if one has held long enough, report fast joints."""
+        """Count the held conditions, stop if one has held long enough, report fast joints.
+
+        The counting is vectorised over the runs of a batch (a stopped run has no flags and
+        empty counters, so it stays at zero); the stops and events are per run.
+        """
         flags = self._flags
-        if not self.stopped:
-            count_e, count_sat = self._count_e, self._count_sat
-            count_e += 1.0
-            count_e *= flags[0]
-            # The saturation window: the oldest tick leaves, this one enters.
-            ring, k = self._sat_ring, self._sat_index
-            count_sat -= ring[k]
-            ring[k] = flags[1]
-            count_sat += ring[k]
-            self._sat_index = k + 1 if k + 1 < len(ring) else 0
-            self._counting = bool(count_e.any() or count_sat.any())
-            if count_e.max() >= self._hold_e:
-                j = int(np.argmax(count_e))
-                self._stop("interaction", j, t, float(tau_e[j]), tau_cmd)
-            elif flags[2].any():
-                j = int(np.argmax(self._rows[2] - self._thresholds[2]))
-                self._stop("range_of_motion", j, t, float(q[j]), tau_cmd)
-            elif count_sat.max() >= self._hold_sat:
-                j = int(np.argmax(count_sat))
-                self._stop("saturation", j, t, float(tau_cmd[j]), tau_cmd)
-        else:
-            self._counting = False
-        for j in np.flatnonzero(flags[3]):  # reported once per joint: its threshold becomes inf
-            self.events.append(
-                SafetyEvent("velocity_limit", self.joint_names[j], float(t), False, float(qd[j]))
-            )
-            self._thresholds[3, j] = np.inf
+        count_e, count_sat = self._count_e, self._count_sat
+        count_e += 1.0
+        count_e *= flags[0]
+        # The saturation window: the oldest tick leaves, this one enters.
+        ring, k = self._sat_ring, self._sat_index
+        count_sat -= ring[k]
+        ring[k] = flags[1]
+        count_sat += ring[k]
+        self._sat_index = k + 1 if k + 1 < len(ring) else 0
+        hold_e, hold_sat = self._hold_e, self._hold_sat
+        if count_e.max() >= hold_e or flags[2].any() or count_sat.max() >= hold_sat:
+            self._stops(t, q, tau_e, tau_cmd)
+        self._counting = bool(np.count_nonzero(count_e) or np.count_nonzero(count_sat))
+        if np.count_nonzero(flags[3]):  # reported once per joint: its threshold becomes inf
+            qd, fast, thresholds = self._runs(qd, flags[3], self._thresholds[3])
+            for b, j in zip(*np.nonzero(fast), strict=True):
+                self._events[b].append(
+                    SafetyEvent(
+                        "velocity_limit", self.joint_names[j], float(t), False, float(qd[b, j])
+                    )
+                )
+                thresholds[b, j] = np.inf
+
+    def _stops(self, t, q, tau_e, tau_cmd) -> None:
+        """Stop the runs in which a condition has held long enough (the first that holds)."""
+        count_e, count_sat, flags, rows, thresholds, tau_e, q, tau_cmd_runs = self._runs(
+            self._count_e, self._count_sat, self._flags, self._rows, self._thresholds, tau_e, q,
+            tau_cmd,
+        )  # fmt: skip
+        hold_e, hold_sat = self._hold_e, self._hold_sat
+        hit = (count_e >= hold_e).any(axis=-1)
+        hit |= flags[2].any(axis=-1)
+        hit |= (count_sat >= hold_sat).any(axis=-1)
+        for b in np.flatnonzero(hit).tolist():
+            if count_e[b].max() >= hold_e:
+                j = int(np.argmax(count_e[b]))
+                self._stop(b, "interaction", j, t, float(tau_e[b, j]), tau_cmd)
+            elif flags[2, b].any():
+                j = int(np.argmax(rows[2, b] - thresholds[2, b]))
+                self._stop(b, "range_of_motion", j, t, float(q[b, j]), tau_cmd)
+            else:
+                j = int(np.argmax(count_sat[b]))
+                self._stop(b, "saturation", j, t, float(tau_cmd_runs[b, j]), tau_cmd)
 
     def _chattering(self, t: float, tau_cmd: np.ndarray) -> None:
         """End a block of the chattering watch: Σ|Δτ| of the saturated command; stop if high."""
-        clipped, deltas = self._clipped, self._deltas
+        clipped, deltas, partial = self._clipped, self._deltas, self._partial
         np.minimum(self._block, self.effort_limit, out=clipped)
         np.maximum(clipped, self._neg_limit, out=clipped)
         np.subtract(clipped[1:], clipped[:-1], out=deltas)
@@ -415,15 +606,17 @@ class SafetySupervisor:
         total, r = self._window_sum, self._block_ring
         oldest = self._block_sums[r]
         total -= oldest  # the running Σ|Δτ| of the window [N·m]: the oldest block leaves...
-        np.add.reduce(deltas, axis=0, out=oldest)
+        # The block's Σ in tick order (accumulate is sequential for every shape, whereas a
+        # reduction may sum pairwise when the runs and joints are few: rows would differ).
+        np.add.accumulate(deltas, axis=0, out=partial)
+        oldest[...] = partial[-1]
         total += oldest  # ...and this one enters
         self._block_ring = r + 1 if r + 1 < CHATTERING_BLOCKS else 0
         self._block[0] = self._block[-1]
         self._block_index = 1
         if np.count_nonzero(np.greater(total, self._chat_threshold, out=self._chat_flags)):
-            j = int(np.argmax(total / self._chat_threshold))
-            self._stop("chattering", j, t, float(total[j] / self._chat_span), tau_cmd)
-
-    def event_dicts(self) -> list[dict[str, object]]:
-        """The events of the last run, as JSON-friendly dicts."""
-        return [e.as_dict() for e in self.events]
+            totals, thresholds, flags = self._runs(total, self._chat_threshold, self._chat_flags)
+            for b in np.flatnonzero(flags.any(axis=-1)).tolist():
+                j = int(np.argmax(totals[b] / thresholds[b]))
+                value = float(totals[b, j] / self._chat_span)
+                self._stop(b, "chattering", j, t, value, tau_cmd)

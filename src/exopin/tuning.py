@@ -41,7 +41,8 @@ from exopin.errors import ConfigError
 from exopin.scenario.gains import ABSOLUTE_KEYS
 from exopin.study.executor import Backend, InlineBackend
 from exopin.study.objective import Objective
-from exopin.study.runs import RunResult, evaluate_run
+from exopin.resources import DEFAULT_BATCH, check_batch
+from exopin.study.runs import RunResult, balanced_batch, batches, evaluate_batch
 from exopin.study.sampling import Sample, draw_samples
 from exopin.study.study import impedance_tables, run_specs, validate
 
@@ -131,8 +132,10 @@ class TuningSettings:
     trajectories: tuple[str, ...] = ("natural", "second")
     seed: int = 0
     startup_trials: int = 10
+    batch: int = DEFAULT_BATCH
 
     def __post_init__(self):
+        check_batch(self.batch)
         require(self.trials >= 1, f"--trials must be at least 1, got {self.trials}")
         require(self.train_samples >= 1, "--train-samples must be at least 1")
         require(self.test_samples >= 1, "--test-samples must be at least 1")
@@ -171,6 +174,7 @@ class _Evaluator:
 
     def __init__(self, config, name, samples: list[Sample], duration, settings, tables, backend):
         self.name, self.variant = name, TUNED_VARIANT[name]
+        self.batch = settings.batch
         self.config = copy.deepcopy(dict(config))
         self.config["scenario"] = {**self.config["scenario"], "duration": float(duration)}
         self.samples, self.settings, self.tables, self.backend = samples, settings, tables, backend
@@ -191,7 +195,12 @@ class _Evaluator:
         specs = run_specs(
             cfg, self.samples, [self.variant], self.settings.trajectories, self.tables
         )
-        done = {spec.run_id: r for spec, r in self.backend.map_unordered(evaluate_run, specs)}
+        size = balanced_batch(self.batch, len(specs), self.backend.workers)
+        done = {
+            r.run_id: r
+            for _, chunk in self.backend.map_unordered(evaluate_batch, batches(specs, size))
+            for r in chunk
+        }
         return [done[spec.run_id] for spec in specs]
 
 

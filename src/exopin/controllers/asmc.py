@@ -39,16 +39,31 @@ Departures from, and choices beyond, the printed paper:
   the direction that drives its command further past what was applied (τ_j ≈ −Γ_j S_j: an
   increment δ_j winds up when δ_j (τ_cmd,j − τ_applied,j) < 0), and Ω̂ only decays (no drive
   term): conditional integration, so that neither grows while the actuator cannot follow.
+  In a batch this is decided run by run (row by row).
+- Norms: ‖u‖ is the square root of the sum of squares along the joint axis; u/‖u‖ is evaluated
+  as ‖u‖^(p−1) u at max(‖u‖, 1e-150), which is exactly 0 at u = 0 and never overflows.
+
+One implementation serves one run ((n,) arrays) and a batch of B runs ((B, n) arrays, one row
+per run, with per-run gains: :meth:`ASMC.stack`); row b of a batch is bit-identical to the run
+alone (``ASMC.stack([member])``) and to the member itself.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from exopin.controllers.base import Controller, Measurement
+from exopin.controllers.base import (
+    Controller,
+    Measurement,
+    check_members,
+    same_option,
+    stack_objects,
+    stack_per_run,
+)
 from exopin.errors import ConfigError
 from exopin.validation import joint_array
 
@@ -165,8 +180,21 @@ class ASMCGains:
         return cls(**fields)
 
 
+#: Below this norm [rad or rad/s] an error counts as zero in the sliding integral's u/‖u‖
+#: (‖u‖^(p−1) u is evaluated at max(‖u‖, floor)): exactly 0 at u = 0, as the law defines it, and
+#: never an overflow (‖u‖^(p−1) ≤ 1e150); for 0 < ‖u‖ < 1e-150 the increment, of size
+#: λ dt ‖u‖^p < λ dt 1e-50, is off by less than that.
+_NORM_FLOOR = 1e-150
+
+_add, _sub, _mul, _hypot = np.add, np.subtract, np.multiply, np.hypot
+
+
 class ASMC(Controller):
     """Model-free adaptive sliding mode controller (eq 9–17).
+
+    One implementation for one run and for a batch (:meth:`stack`): every state and gain has the
+    batch axis first on a stacked controller and none on one built directly; the norms of eq 9,
+    16 and 17 are taken along the joint axis, row by row.
 
     Args:
         n_joints: number of joints n.
@@ -174,9 +202,11 @@ class ASMC(Controller):
         name: name in logs and tables.
 
     Attributes:
-        S: the sliding variable S of the last step [rad/s], shape (n,).
-        omega_hat: Ω̂1, Ω̂2, Ω̂3 after the last step, shape (3,).
-        Lambda: Λ of the last step [N·m].
+        S: the sliding variable S of the last step [rad/s]: (n,) for one run, (B, n) for a batch.
+        omega_hat: Ω̂1, Ω̂2, Ω̂3 after the last step: (3,) for one run, (B, 3) for a batch.
+        Lambda: Λ of the last step [N·m]: a float for one run, (B,) for a batch.
+        gains: the :class:`ASMCGains`; for a batch, the tuple of the members' gains, in order.
+        batch: B for a stacked controller, None for one built directly.
         log_signals: the per-joint attributes a closed loop may log each tick.
     """
 
@@ -185,103 +215,201 @@ class ASMC(Controller):
     def __init__(self, n_joints: int, gains: ASMCGains | None = None, name: str = "asmc"):
         self.gains = ASMCGains() if gains is None else gains
         self.name = name
-        self.n = n = int(n_joints)
+        n = int(n_joints)
         g = self.gains
-        self._neg_Gamma = -joint_array(g.Gamma, n, "ASMC Gamma")
-        self._lambda1 = float(g.lambda1)
-        self._lambda2 = float(g.lambda2)
-        self._p = g.p_effective
-        self._q = float(g.q)
-        self._omega_hat0 = tuple(joint_array(g.omega_hat0, 3, "ASMC omega_hat0").tolist())
-        self._gamma = joint_array(g.gamma, 3, "ASMC gamma")
-        self._rho = joint_array(g.rho, 3, "ASMC rho")
-        self._inv_phi = np.full(n, 1.0 / float(g.phi))
-        kappa = joint_array(g.Lambda_scale, n, "ASMC Lambda_scale")
+        params = {
+            "neg_Gamma": -joint_array(g.Gamma, n, "ASMC Gamma"),
+            "kappa": joint_array(g.Lambda_scale, n, "ASMC Lambda_scale"),
+            "inv_phi": np.array([1.0 / float(g.phi)]),
+            "exponent": np.array([g.p_effective - 1.0, float(g.q) - 1.0]),  # p − 1, q − 1
+            "lambda": np.array([float(g.lambda1), float(g.lambda2)]),
+            "omega_hat0": joint_array(g.omega_hat0, 3, "ASMC omega_hat0"),
+            "gamma": joint_array(g.gamma, 3, "ASMC gamma"),
+            "rho": joint_array(g.rho, 3, "ASMC rho"),
+        }
+        self._build(n, None, g.sgn, bool(g.anti_windup), params)
+
+    @classmethod
+    def stack(cls, members: Sequence[ASMC]) -> ASMC:
+        """One ASMC running ``members`` as a batch, in order (see :class:`Controller`).
+
+        Per run: Γ, λ1, λ2, p, q, Ω̂(0), γ, ρ, φ and κ (Λ_scale). Shared: n, sgn, anti_windup.
+        The members are not modified.
+
+        Raises:
+            ConfigError: no member, a member of another class, or members that differ in n,
+                sgn or anti_windup (the message names it).
+        """
+        members = check_members(members, cls)
+        n = same_option(members, "n", "the joint count n")
+        sgn = same_option(members, "_sgn", "sgn (the switching function)")
+        anti_windup = same_option(members, "_anti_windup", "anti_windup")
+        params = {
+            key: stack_per_run(members, lambda m, key=key: m._params[key])
+            for key in members[0]._params
+        }
+        self = cls.__new__(cls)
+        self.gains = stack_objects(members, "gains")
+        self.name = members[0].name
+        self._build(n, len(params["rho"]), sgn, anti_windup, params)
+        return self
+
+    def _build(self, n: int, batch: int | None, sgn: str, anti_windup: bool, params: dict) -> None:
+        """Allocate every buffer, for one run (batch None) or a batch of B.
+
+        A buffer of k quantities has shape (k, n) for one run and (k, B, n) for a batch, so that
+        each quantity is one contiguous (n,) or (B, n) array. The quantities of a run that are
+        not per joint (the norms, ‖Φ‖, Λ, Ω̂) are held replicated along the joint axis: all
+        operations of :meth:`step` but two are then between contiguous arrays of one shape
+        (numpy's fast path for small arrays), and every row is computed on its own.
+        """
+        self.n, self.batch, self._sgn, self._anti_windup = n, batch, sgn, anti_windup
+        self._params = params
+        shape = (n,) if batch is None else (batch, n)
+
+        def rows(k: int, fill: float = 0.0) -> np.ndarray:
+            return np.full((k, *shape), fill)
+
+        kappa = params["kappa"]
         self._kappa = None if np.all(kappa == 1.0) else kappa
-        self._sgn = g.sgn
-        self.S = np.zeros(n)
-        self._w = list(self._omega_hat0)
-        self.Lambda = 0.0
-        self._integral = np.zeros(n)
-        self._err = np.zeros((2, n))  # rows e and ė: Φ = [e; ė]
-        self._coef = np.zeros((1, 2))
-        self._incr = np.zeros((1, n))
-        self._tmp = np.zeros(n)
-        self._tau = np.zeros(n)
-        self._anti_windup = bool(g.anti_windup)
-        self._excess = np.zeros(n)  # last command − applied torque
+        # Rows e, ė, τ_cmd − τ_applied (anti-windup only, else 0), S; their squares and sums.
+        self._X = X = rows(4)
+        self.S = X[3]
+        self._squares = rows(4)
+        self._sums = np.zeros((4, *shape[:-1], 1))
+        # Rows ‖e‖, ‖ė‖, ‖τ_cmd − τ_applied‖, ‖S‖, ‖S‖‖Φ‖, ‖S‖‖Φ‖², Ω̂1, Ω̂2, Ω̂3, replicated.
+        self._M = M = rows(9)
+        self._P = P = rows(3)  # 1, ‖Φ‖, ‖Φ‖², replicated
+        P[0] = 1.0
+        self._WP = WP = rows(3)  # Ω̂_i ‖Φ‖^(i−1)
+        self._lam = rows(1)[0]  # Λ (eq 16), replicated
+        self._inv_phi = self._replicated(params["inv_phi"])[0]
+        self._neg_Gamma = params["neg_Gamma"]
+        self._switch = rows(1)[0]
+        self._linear = rows(1)[0]
+        self._tau = rows(1)[0]
+        self._coef = rows(2)  # dt λ1 ‖e‖^(p−1), dt λ2 ‖ė‖^(q−1)
+        self._floor = rows(2, _NORM_FLOOR)
+        self._exponent = self._replicated(params["exponent"])
+        self._dt_lambda = rows(2)  # set by reset
+        self._terms = T = rows(2)
+        self._incr = rows(1)[0]
+        self._integral = rows(1)[0]
+        # Rows ρ_i (1 − e^(−γ_i dt))/γ_i and e^(−γ_i dt) (set by reset), against M rows 3–8.
+        self._rates = rows(6)
+        self._adapt = A = rows(6)
+        self._windup = np.zeros(shape, dtype=bool)  # per row, replicated
+        self._winding = rows(1)[0]
+        self._frozen = np.zeros(shape, dtype=bool)
         self.dt = 0.0
-        self._decay = (1.0, 1.0, 1.0)
-        self._drive = (0.0, 0.0, 0.0)
+        self._hot = (
+            X[0], X[1], X[2], X[3], X, X[:2], self._squares, self._sums,
+            M[0:4], M[0], M[1], M[2], M[3], M[4], M[5], M[:2], M[3:9], M[6:9],
+            P, P[1], P[2], WP, WP[0], WP[1], WP[2],
+            self._lam, self._inv_phi, self._neg_Gamma, self._switch, self._linear, self._tau,
+            self._coef, self._floor, self._exponent, self._dt_lambda, T, T[0], T[1],
+            self._incr, self._integral, self._rates, A, A[0:3], A[3:6],
+        )  # fmt: skip
+        # Before the first reset: Ω̂(0), and dt = 0 (nothing integrates or adapts).
+        M[6:9] = self._replicated(params["omega_hat0"])
+        self._rates[3:6] = 1.0
+
+    def _replicated(self, value: np.ndarray) -> np.ndarray:
+        """Per-run values (k,) or (B, k) as k rows replicated along the joints: (k, [B,] n)."""
+        return np.moveaxis(np.repeat(value[..., np.newaxis], self.n, axis=-1), -2, 0)
 
     @property
     def omega_hat(self) -> np.ndarray:
-        """Ω̂1, Ω̂2, Ω̂3 after the last step, shape (3,)."""
-        return np.array(self._w)
+        """Ω̂1, Ω̂2, Ω̂3 after the last step (a copy): (3,) for one run, (B, 3) for a batch."""
+        return np.moveaxis(self._M[6:9, ..., 0], 0, -1).copy()
+
+    @property
+    def Lambda(self) -> float | np.ndarray:
+        """Λ of the last step [N·m]: a float for one run, (B,) for a batch (a copy)."""
+        return float(self._lam[0]) if self.batch is None else self._lam[:, 0].copy()
 
     def reset(self, dt: float) -> None:
         """Zero the sliding integral, restore Ω̂(0), and fix the control period dt [s]."""
         if not (np.isfinite(dt) and dt > 0.0):
             raise ConfigError(f"control period dt must be positive, got {dt!r}")
-        self.dt = float(dt)
-        self._integral[:] = 0.0
-        self.S[:] = 0.0
-        self._tau[:] = 0.0
-        self._w = list(self._omega_hat0)
-        self.Lambda = 0.0
-        decay = np.exp(-self._gamma * dt)
-        self._decay = tuple(decay.tolist())
-        self._drive = tuple((self._rho * (1.0 - decay) / self._gamma).tolist())
+        self.dt = dt = float(dt)
+        p = self._params
+        self._integral[...] = 0.0
+        self._X[...] = 0.0
+        self._tau[...] = 0.0
+        self._M[6:9] = self._replicated(p["omega_hat0"])
+        self._lam[...] = 0.0
+        decay = np.exp(-p["gamma"] * dt)
+        self._rates[0:3] = self._replicated(p["rho"] * (1.0 - decay) / p["gamma"])
+        self._rates[3:6] = self._replicated(decay)
+        self._dt_lambda[...] = self._replicated(dt * p["lambda"])
 
     def step(self, m: Measurement) -> np.ndarray:
-        """Return τ = −[ΓS + Λ sgn(S)] [N·m] (an internal buffer, overwritten next step)."""
-        err, tmp, tau, S = self._err, self._tmp, self._tau, self.S
-        windup = False
-        if self._anti_windup:  # tau still holds the last command
-            np.subtract(tau, m.tau_prev, out=self._excess)
-            windup = bool(np.count_nonzero(self._excess))
-        e, ed = err[0], err[1]
-        np.subtract(m.q, m.q_ref, out=e)
-        np.subtract(m.qd, m.qd_ref, out=ed)
-        # Norms with math.hypot over the components (C code, no Python loop over joints).
-        norm_e = math.hypot(*e.tolist())
-        norm_ed = math.hypot(*ed.tolist())
-        norm_phi = math.hypot(norm_e, norm_ed)
-        np.add(ed, self._integral, out=S)  # eq 9
-        norm_s = math.hypot(*S.tolist())
-        w = self._w
-        lam = w[0] + w[1] * norm_phi + w[2] * norm_phi * norm_phi  # eq 16
-        self.Lambda = lam
-        # sgn(S), exact or smoothed, into tmp.
+        """Return τ = −[ΓS + Λ sgn(S)] [N·m] (an internal buffer, overwritten next step).
+
+        (n,) for one run, (B, n) for a batch (``m`` of the same batch). A NaN or inf in one row
+        stays in that row (numpy's default error handling warns, it does not raise).
+        """
+        (
+            e, ed, excess, S, X, errors, squares, sums,
+            norms, norm_e, norm_ed, norm_excess, norm_s, s_phi, s_phi2, norms_e_ed, drives,
+            omega, P, phi, phi2, WP, wp1, wp2, wp3,
+            lam, inv_phi, neg_Gamma, switch, linear, tau,
+            coef, floor, exponent, dt_lambda, terms, term_e, term_ed,
+            incr, integral, rates, adapt, adapt_drive, adapt_decay,
+        ) = self._hot  # fmt: skip
+        anti_windup = self._anti_windup
+        if anti_windup:  # tau still holds the last command
+            _sub(tau, m.tau_prev, excess)
+        _sub(m.q, m.q_ref, e)
+        _sub(m.qd, m.qd_ref, ed)
+        _add(ed, integral, S)  # eq 9
+        # The norms, row by row: sums of squares along the joint axis, then replicated.
+        _mul(X, X, squares)
+        _add.reduce(squares, -1, None, sums, True)
+        np.sqrt(sums, norms)
+        if anti_windup:
+            # A row winds up when its applied torque differs from its command (‖·‖ > 0; below
+            # 1e-154 N·m the square underflows and the difference counts as none). Its Ω̂ then
+            # only decays: ‖S‖ enters nothing but the drive of eq 17.
+            np.greater(norm_excess, 0.0, out=self._windup)
+            np.copyto(norm_s, 0.0, where=self._windup)
+        np.hypot(norm_e, norm_ed, phi)  # ‖Φ‖ = ‖[e; ė]‖
+        _mul(phi, phi, phi2)
+        _mul(norm_s, phi, s_phi)
+        _mul(s_phi, phi, s_phi2)
+        _mul(omega, P, WP)
+        _add(wp1, wp2, lam)
+        _add(lam, wp3, lam)  # eq 16
         if self._sgn == "tanh":
-            np.multiply(S, self._inv_phi, out=tmp)
-            np.tanh(tmp, out=tmp)
+            _mul(S, inv_phi, switch)
+            np.tanh(switch, switch)
         elif self._sgn == "sat":
-            np.multiply(S, self._inv_phi, out=tmp)
-            np.minimum(tmp, 1.0, out=tmp)
-            np.maximum(tmp, -1.0, out=tmp)
+            _mul(S, inv_phi, switch)
+            np.minimum(switch, 1.0, out=switch)
+            np.maximum(switch, -1.0, out=switch)
         else:
-            np.sign(S, out=tmp)
-        tmp *= lam
+            np.sign(S, switch)
+        _mul(switch, lam, switch)
         if self._kappa is not None:
-            tmp *= self._kappa
-        np.multiply(self._neg_Gamma, S, out=tau)
-        tau -= tmp  # eq 15
-        # Advance the sliding integral (eq 9), forward Euler; u/‖u‖ := 0 at u = 0.
-        dt, coef = self.dt, self._coef
-        coef[0, 0] = dt * self._lambda1 * norm_e ** (self._p - 1.0) if norm_e > 0.0 else 0.0
-        coef[0, 1] = dt * self._lambda2 * norm_ed ** (self._q - 1.0) if norm_ed > 0.0 else 0.0
-        np.dot(coef, err, out=self._incr)
-        a, b = self._decay, self._drive
-        if windup:  # conditional integration: nothing grows that the actuator cannot follow
-            incr = self._incr[0]
-            incr[incr * self._excess < 0.0] = 0.0
-            self._integral += incr
-            w[0], w[1], w[2] = a[0] * w[0], a[1] * w[1], a[2] * w[2]
-            return tau
-        self._integral += self._incr[0]
-        # Adaptive gains (eq 17), exact for the input held over the period.
-        w[0] = a[0] * w[0] + b[0] * norm_s
-        w[1] = a[1] * w[1] + b[1] * norm_s * norm_phi
-        w[2] = a[2] * w[2] + b[2] * norm_s * norm_phi * norm_phi
+            _mul(switch, self._kappa, switch)
+        _mul(neg_Gamma, S, linear)
+        _sub(linear, switch, tau)  # eq 15
+        # Advance the sliding integral (eq 9), forward Euler: dt λ1 ‖e‖^(p−1) e + dt λ2 ‖ė‖^(q−1) ė.
+        np.maximum(norms_e_ed, floor, out=coef)
+        np.power(coef, exponent, coef)
+        _mul(coef, dt_lambda, coef)
+        _mul(coef, errors, terms)
+        _add(term_e, term_ed, incr)
+        if anti_windup:
+            # Conditional integration: no joint's integral advances further past what was
+            # applied, δ_j (τ_cmd,j − τ_applied,j) < 0 (only in a row that winds up).
+            _mul(incr, excess, self._winding)
+            np.less(self._winding, 0.0, out=self._frozen)
+            np.copyto(incr, 0.0, where=self._frozen)
+        _add(integral, incr, integral)
+        # Adaptive gains (eq 17), exact for the input held over the period:
+        # Ω̂_i ← e^(−γ_i dt) Ω̂_i + ρ_i (1 − e^(−γ_i dt))/γ_i ‖S‖ ‖Φ‖^(i−1).
+        _mul(rates, drives, adapt)
+        _add(adapt_decay, adapt_drive, omega)
         return tau

@@ -35,12 +35,20 @@ Choices (the paper gives none):
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
 
-from exopin.controllers.base import Controller, Measurement
+from exopin.controllers.base import (
+    Controller,
+    Measurement,
+    check_members,
+    same_object,
+    stack_objects,
+    stack_per_run,
+)
 from exopin.errors import ConfigError
 from exopin.validation import joint_array
 
@@ -124,46 +132,85 @@ class ASTSMGains:
 class ASTSM(Controller):
     """Adaptive super-twisting sliding mode controller (Shtessel, Taleb & Plestan 2012).
 
+    One implementation for one run ((n,) arrays) and a batch of runs ((B, n), :meth:`stack`):
+    the law and its adaptation are element-wise per joint, and RNEA is called once per row.
+
     Args:
         model: the nominal model.
         gains: the gains (default :class:`ASTSMGains`).
         name: name in logs and tables.
 
     Attributes:
-        s: the sliding variable of the last step [rad/s], shape (n,).
-        alpha: the adaptive gain α per joint.
-        v: the super-twisting integral term [rad/s²] per joint.
+        s: the sliding variable of the last step [rad/s]: (n,) for one run, (B, n) for a batch.
+        alpha: the adaptive gain α per joint (same shapes).
+        v: the super-twisting integral term [rad/s²] per joint (same shapes).
+        gains: the :class:`ASTSMGains`; for a batch, the tuple of the members' gains, in order.
+        batch: B for a stacked controller, None for one built directly.
         log_signals: the per-joint attributes a closed loop may log each tick.
     """
 
     log_signals = ("s", "alpha")
 
+    #: The per-run parameters: per joint ((n,), stacked (B, n)) and scalars (floats, (B, 1)).
+    _PER_JOINT = ("_Lambda", "_alpha0", "_alpha_min", "_mu", "_epsilon")
+    _SCALARS = ("_rate", "_lam", "_eta")
+
     def __init__(self, model: pin.Model, gains: ASTSMGains | None = None, name: str = "astsm"):
         if not isinstance(model, pin.Model):
             raise ConfigError(f"ASTSM needs a pinocchio.Model, got {type(model).__name__}")
-        self.model = model
-        self.data = model.createData()
         self.gains = ASTSMGains() if gains is None else gains
         self.name = name
         n = model.nv
-        self.n = n
         g = self.gains
-        self._Lambda = joint_array(g.Lambda, n, "ASTSM Lambda")
-        self._alpha0 = joint_array(g.alpha0, n, "ASTSM alpha0")
-        self._alpha_min = joint_array(g.alpha_min, n, "ASTSM alpha_min")
-        self._mu = joint_array(g.mu, n, "ASTSM mu")
-        self._rate = float(g.omega1) * math.sqrt(float(g.gamma1) / 2.0)
-        self._epsilon = joint_array(g.epsilon, n, "ASTSM epsilon")
-        self._lam = float(g.lam)
-        self._eta = float(g.eta)
-        self.s = np.zeros(n)
+        params = {
+            "_Lambda": joint_array(g.Lambda, n, "ASTSM Lambda"),
+            "_alpha0": joint_array(g.alpha0, n, "ASTSM alpha0"),
+            "_alpha_min": joint_array(g.alpha_min, n, "ASTSM alpha_min"),
+            "_mu": joint_array(g.mu, n, "ASTSM mu"),
+            "_epsilon": joint_array(g.epsilon, n, "ASTSM epsilon"),
+            "_rate": float(g.omega1) * math.sqrt(float(g.gamma1) / 2.0),
+            "_lam": float(g.lam),
+            "_eta": float(g.eta),
+        }
+        self._build(model, None, params)
+
+    @classmethod
+    def stack(cls, members: Sequence[ASTSM]) -> ASTSM:
+        """One ASTSM running ``members`` as a batch, in order (see :class:`Controller`).
+
+        Per run: every gain (Λ, α(0), α_m, ε, λ, ω1, γ1, μ, η). Shared: the nominal model (the
+        same ``pinocchio.Model`` object). The members are not modified.
+
+        Raises:
+            ConfigError: no member, a member of another class, or members on different models.
+        """
+        members = check_members(members, cls)
+        model = same_object(members, "model", "nominal model")
+        self = cls.__new__(cls)
+        self.gains = stack_objects(members, "gains")
+        self.name = members[0].name
+        params = {key: stack_per_run(members, key) for key in cls._PER_JOINT + cls._SCALARS}
+        self._build(model, len(params["_rate"]), params)
+        return self
+
+    def _build(self, model: pin.Model, batch: int | None, params: dict) -> None:
+        """Hold the model and gains, allocate the buffers: (n,) for one run, (B, n) for a batch."""
+        self.model = model
+        self.data = model.createData()  # one for a batch: its rows are computed in turn
+        self.n = n = model.nv
+        self.batch = batch
+        self._shape = shape = (n,) if batch is None else (batch, n)
+        for key, value in params.items():
+            setattr(self, key, value)
+        self.s = np.zeros(shape)
         self.alpha = self._alpha0.copy()
-        self.v = np.zeros(n)
-        self._sign = np.zeros(n)
-        self._abs = np.zeros(n)
-        self._a = np.zeros(n)
-        self._tmp = np.zeros(n)
-        self._low = np.zeros(n, dtype=bool)
+        self.v = np.zeros(shape)
+        self._sign = np.zeros(shape)
+        self._abs = np.zeros(shape)
+        self._a = np.zeros(shape)
+        self._tmp = np.zeros(shape)
+        self._tau = np.zeros(shape)
+        self._low = np.zeros(shape, dtype=bool)
         self.dt = 0.0
 
     def reset(self, dt: float) -> None:
@@ -174,14 +221,18 @@ class ASTSM(Controller):
         # dt folded into the constants once: dt β = dt (2εα + λ + 4ε²), dt ω1 √(γ1/2), dt η.
         self._dt_2eps = np.asarray(2.0 * dt * self._epsilon)
         self._dt_beta_const = np.asarray(dt * (self._lam + 4.0 * self._epsilon**2))
-        self._dt_rate = np.full(self.n, dt * self._rate)
-        self._dt_eta = dt * self._eta
-        self.s[:] = 0.0
-        self.alpha[:] = self._alpha0
-        self.v[:] = 0.0
+        self._dt_rate = np.broadcast_to(dt * self._rate, self._shape).copy()
+        self._dt_eta = np.broadcast_to(dt * self._eta, self._shape).copy()
+        self.s[...] = 0.0
+        self.alpha[...] = self._alpha0
+        self.v[...] = 0.0
 
     def step(self, m: Measurement) -> np.ndarray:
-        """Return τ = M̂(θ̈_r − Λė + w) + Ĉθ̇ + Ĝ [N·m] (one RNEA call)."""
+        """Return τ = M̂(θ̈_r − Λė + w) + Ĉθ̇ + Ĝ [N·m] (one RNEA call per run).
+
+        (n,) for one run (a new array), (B, n) for a batch (an internal buffer, overwritten
+        next step).
+        """
         s, sign, absval, a, tmp = self.s, self._sign, self._abs, self._a, self._tmp
         np.subtract(m.q, m.q_ref, out=s)
         s *= self._Lambda
@@ -197,7 +248,12 @@ class ASTSM(Controller):
         tmp *= sign
         tmp *= self.alpha
         a -= tmp
-        tau = pin.rnea(self.model, self.data, m.q, m.qd, a)
+        if self.batch is None:
+            tau = pin.rnea(self.model, self.data, m.q, m.qd, a)
+        else:
+            model, data, q, qd, tau = self.model, self.data, m.q, m.qd, self._tau
+            for b in range(self.batch):
+                tau[b] = pin.rnea(model, data, q[b], qd[b], a[b])
         # v̇ = −β sgn(s), β = 2εα + λ + 4ε²
         np.multiply(self.alpha, self._dt_2eps, out=tmp)
         tmp += self._dt_beta_const

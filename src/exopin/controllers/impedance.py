@@ -38,11 +38,21 @@ them is what the tank makes passive (Theorem 2 does not cover it).
 
 Motion limits (optional): ``reference_filter``, if set, is applied to (θ_r, θ̇_r, θ̈_r) in place
 after ξ is added and before the inner controller sees them (:mod:`exopin.shaping`).
+
+Batches (:meth:`ImpedanceController.stack`): B runs share one step per tick. The state is held
+as (rows, 3n) for one run (one row) and a batch alike; the tick's product is
+``einsum("ij,bj->bi", G_k, [ξ; ξ̇; τ_e])`` for a design shared by the batch (G_k (3n, 3n)) and
+``einsum("bij,bj->bi", ...)`` for one design per run (G_k (B, 3n, 3n), tables stored (k, B, 3n,
+3n) so that a tick's block is contiguous). numpy's einsum reduces each row the same way whatever
+the batch size (tested), where BLAS may not; against the former ``np.dot`` this moves ξ in the
+last bits (≤ 4e-15 of its range, measured). With a tank, each run has its own level, triple in
+use and hold decision, computed element-wise over the rows.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import functools
+from collections.abc import Callable, Sequence
 from typing import Protocol
 
 import numpy as np
@@ -50,11 +60,16 @@ import scipy.linalg
 from numpy.typing import ArrayLike
 from threadpoolctl import threadpool_limits
 
-from exopin.controllers.base import Controller, Measurement
+from exopin.controllers.base import Controller, Measurement, check_members, same_option
 from exopin.energy import EnergyTank, dissipation_matrices
 from exopin.errors import ConfigError, ImpedanceError
 
 __all__ = ["FixedImpedance", "Impedance", "ImpedanceController", "TabulatedImpedance"]
+
+try:  # np.einsum(..., optimize=False) is this C function behind a Python wrapper (0.8 µs a call)
+    from numpy._core.multiarray import c_einsum as _einsum
+except ImportError:  # pragma: no cover - numpy < 2 or a future layout: the public, slower call
+    _einsum = functools.partial(np.einsum, optimize=False)
 
 Triple = tuple[np.ndarray, np.ndarray, np.ndarray]
 
@@ -219,6 +234,62 @@ def _step_matrices(A: np.ndarray, B: np.ndarray, dt: float) -> np.ndarray:
     return G
 
 
+def _same_impedance(a: object, b: object) -> bool:
+    """Whether two fixed or tabulated impedances are one design (the same object or equal data)."""
+    if a is b:
+        return True
+    if type(a) is not type(b):
+        return False
+    if isinstance(a, FixedImpedance):
+        return all(np.array_equal(getattr(a, x), getattr(b, x)) for x in ("M_d", "C_d", "K_d"))
+    if isinstance(a, TabulatedImpedance):
+        return (a.period, a.dt, a.k) == (b.period, b.dt, b.k) and all(
+            np.array_equal(getattr(a, x), getattr(b, x)) for x in ("Md", "Cd", "Kd")
+        )
+    return False
+
+
+def _tables(imp: FixedImpedance | TabulatedImpedance, dt: float, tank: bool) -> dict:
+    """The step matrices of one fixed or tabulated impedance at period dt [s] (see the module doc).
+
+    Returns a dict with ``G`` (k, 3n, 3n) and, when ``tank``, ``G_hold``, ``W_hold`` (k, 3n, 3n)
+    and ``S`` = blockdiag(K_d, M_d) (k, 2n, 2n), the storage's matrix.
+    """
+    tabulated = isinstance(imp, TabulatedImpedance)
+    if tabulated and abs(imp.dt - dt) > 1e-9 * dt:
+        raise ImpedanceError(
+            f"the tabulated impedance is sampled every {imp.dt} s but the control period is "
+            f"{dt} s: tabulate it at the control period"
+        )
+    if tabulated:
+        stack = imp.Md, imp.Cd, imp.Kd
+    else:
+        stack = tuple(np.atleast_2d(a)[None] for a in imp(0.0))
+    out = {}
+    # Thousands of tiny (9×9) LAPACK/BLAS calls: with the BLAS's own thread pool on a loaded
+    # machine each call can stall (8.6 s instead of 0.03 s measured here), so they run
+    # single-threaded.
+    with threadpool_limits(limits=1):
+        A, B = _systems(*stack)
+        out["G"] = _step_matrices(A, B, dt)
+        if tabulated and tank:
+            # Hold matrices G_j (the j-th triple constant over the tick) and dissipation W_j.
+            k, n2, n = B.shape
+            F = np.zeros((k, n2 + n, n2 + n))
+            F[:, :n2, :n2] = A
+            F[:, :n2, n2:] = B
+            G = scipy.linalg.expm(F * dt)
+            G[:, n2:, :n2] = A[:, n:]
+            G[:, n2:, n2:] = B[:, n:]
+            out["G_hold"] = G
+            out["W_hold"] = dissipation_matrices(F, stack[1], dt)
+            S = np.zeros((k, n2, n2))  # the storage H = ½ xᵀ S x, x = [ξ; ξ̇]
+            S[:, :n, :n] = stack[2]
+            S[:, n:, n:] = stack[0]
+            out["S"] = S
+    return out
+
+
 class ImpedanceController(Controller):
     """IMP-X: the admittance outer loop of eq 31 around any inner controller X.
 
@@ -227,23 +298,35 @@ class ImpedanceController(Controller):
     Measurement to the inner controller. After the step the caller's Measurement therefore holds
     the reference that was tracked (what the loop logs as θ_r).
 
+    **Batches.** :meth:`stack` runs B wrappers as one: the inner controllers are stacked by
+    their own class's ``stack``, the impedance is shared when every member has the same design
+    (the common case: one certified table) or else stacked per run, and the tank levels are per
+    run. The per-tick product is an ``np.einsum`` (no BLAS), so run b of a batch is bit-identical
+    to the same run alone.
+
     Args:
         inner: the inner controller X.
         impedance: a :class:`FixedImpedance`, a :class:`TabulatedImpedance` sampled at the
             control period (both precomputed at :meth:`reset`), or any callable
-            ``t -> (M_d, C_d, K_d)`` (then discretised at every tick: correct but slow).
+            ``t -> (M_d, C_d, K_d)`` (then discretised at every tick: correct but slow; such a
+            controller cannot be stacked).
         name: name in logs and tables (default ``"imp-" + inner.name``).
         tank: an energy tank guarding the variation of a tabulated impedance (None: none).
 
     Attributes:
-        theta_r: θ_r of the last step [rad], shape (n,).
-        xi, xi_dot, xi_ddot: ξ = θ_r − θ_d [rad] and its derivatives at the last step.
-        reference_filter: None, or a callable (θ_r, θ̇_r, θ̈_r) -> None changing them in place.
+        theta_r: θ_r of the last step [rad], shape (n,) for one run, (B, n) for a batch.
+        xi, xi_dot, xi_ddot: ξ = θ_r − θ_d [rad] and its derivatives at the last step, same shapes.
+        xu: the integrator's state [ξ; ξ̇; τ_e] for the next tick, (3n,) or (B, 3n).
+        reference_filter: None, or a callable (θ_r, θ̇_r, θ̈_r) -> None changing them in place
+            (called with (n,) arrays for one run, (B, n) for a batch).
         produced_energy: with a tank, Σ of the storage increases ΔH > 0 the tank paid for [J].
         released_energy: with a tank, Σ of the decreases −ΔH > 0 it received [J].
         held_ticks: with a tank, the ticks at which the scheduled triple was refused.
-        tank_energy: with a tank, its level after the last tick [J]; dissipated: the energy
-            the loop dissipated over the last tick [J] (what filled the tank).
+        tank_energy: with a tank, its level after the last tick [J] (NaN without one);
+            dissipated: the energy the loop dissipated over the last tick [J] (what filled the
+            tank). These five are scalars for one run and (B,) arrays for a batch.
+        in_use: with a tank, the table index of the triple in use (an int, or (B,) ints).
+        batch: B for a stacked controller, None for one built directly.
     """
 
     def __init__(
@@ -257,38 +340,162 @@ class ImpedanceController(Controller):
             raise ConfigError(f"the inner controller must be a Controller, got {inner!r}")
         if not callable(impedance):
             raise ConfigError(f"impedance must be callable t -> (M_d, C_d, K_d), got {impedance!r}")
-        self.inner = inner
-        self.impedance = impedance
-        self.name = "imp-" + inner.name if name is None else name
         if tank is not None and not isinstance(tank, EnergyTank):
             raise ConfigError(f"tank must be an exopin.energy.EnergyTank, got {tank!r}")
-        self.tank = tank
-        self.reference_filter = None
-        self.produced_energy = 0.0
-        self.released_energy = 0.0
-        self.held_ticks = 0
-        self.tank_energy = np.nan
-        self.dissipated = 0.0
         M_d = np.atleast_2d(impedance(0.0)[0])
         n = M_d.shape[0]
-        self.n = n
         inner_n = getattr(inner, "n", n)
         if inner_n != n:
             raise ConfigError(
                 f"the impedance is {n}×{n} but the inner controller has {inner_n} joints"
             )
-        self.theta_r = np.zeros(n)
-        # One tick is one product: [x_{k+1}; ξ̈_k] = G_k [ξ_k; ξ̇_k; τ_e,k], with the (3n × 3n)
-        # G_k = [[Φ_k, Γ_k], [−M_d⁻¹K_d, −M_d⁻¹C_d, M_d⁻¹]] precomputed per table entry.
-        self._xu = np.zeros(3 * n)
-        self._res = np.zeros(3 * n)
-        self._last = np.zeros(2 * n)
-        self.xi, self.xi_dot = self._last[:n], self._last[n:]
-        self.xi_ddot = self._res[2 * n :]
+        self._build(inner, impedance, [impedance], n, name, tank, None)
+
+    def _build(
+        self,
+        inner: Controller,
+        impedance: object,
+        designs: list,
+        n: int,
+        name: str | None,
+        tank: EnergyTank | None,
+        batch: int | None,
+    ) -> None:
+        """Set the parts and allocate the state: rows (1 for one run, B for a batch) × joints.
+
+        ``designs`` holds one impedance (one run, or a batch sharing one design) or B of them.
+        """
+        self.inner = inner
+        self.impedance = impedance
+        self._designs = designs
+        self.name = "imp-" + inner.name if name is None else name
+        self.tank = tank
+        self.batch = batch
+        self.reference_filter = None
+        self.n = n
+        rows = 1 if batch is None else batch
+        row = 0 if batch is None else slice(None)  # the public views drop the row axis of one run
+        # One tick is one product per row: [x_{k+1}; ξ̈_k] = G_k [ξ_k; ξ̇_k; τ_e,k], with the
+        # (3n × 3n) G_k = [[Φ_k, Γ_k], [−M_d⁻¹K_d, −M_d⁻¹C_d, M_d⁻¹]] precomputed per table entry.
+        self._xu = np.zeros((rows, 3 * n))
+        self._res = np.zeros((rows, 3 * n))
+        self._last = np.zeros((rows, 2 * n))
+        self._x, self._tau_e = self._xu[:, : 2 * n], self._xu[:, 2 * n :]
+        self._res_x = self._res[:, : 2 * n]
+        self.xu = self._xu[row]
+        self.xi, self.xi_dot = self._last[row, :n], self._last[row, n:]
+        self.xi_ddot = self._res[row, 2 * n :]
+        self.theta_r = np.zeros((rows, n))[row]
+        self._produced = np.zeros(rows)
+        self._released = np.zeros(rows)
+        self._held = np.zeros(rows, dtype=np.int64)
+        self._level = np.full(rows, np.nan)
+        self._dissipated = np.zeros(rows)
+        self._uses = np.zeros(rows, dtype=np.intp)
+        self._sx, self._delta = np.zeros((rows, 2 * n)), np.zeros(rows)
+        self._wz = np.zeros((rows, 3 * n))
+        self._design_row = np.zeros(rows, dtype=np.intp) if len(designs) == 1 else np.arange(rows)
+        self._bank: EnergyTank | None = None
         self._G = np.zeros((0, 3 * n, 3 * n))
+        self._subscripts = "ij,bj->bi" if len(designs) == 1 else "bij,bj->bi"
         self._k = 1
         self._mode = "call"
         self.dt = 0.0
+
+    @classmethod
+    def stack(cls, members: Sequence[ImpedanceController]) -> ImpedanceController:
+        """One IMP-X that runs ``members`` as a batch, in order (the members are unchanged).
+
+        The inner controllers are stacked with ``type(members[0].inner).stack``. The impedance
+        is shared when every member has one design (the same object, or equal matrices); else
+        each run keeps its own, and the designs must be of one kind (all fixed or all
+        tabulated, with one table length k). The tanks (all or none) become one stacked
+        :class:`~exopin.energy.EnergyTank` with a level per run. ``reference_filter`` starts as
+        None: set it on the stacked controller (it gets (B, n) arrays).
+
+        Raises:
+            ConfigError: members that are not ImpedanceControllers or are stacked already, a
+                general callable impedance (tabulate it), impedances of different kinds or
+                table lengths, a tank in some members only, or inner controllers that do not
+                stack (their ``stack`` says why).
+        """
+        members = check_members(members, cls)
+        if any(m.batch is not None for m in members):
+            raise ConfigError("a stacked controller cannot be a member of a batch: stack the runs")
+        n = same_option(members, "n", "joint count n")
+        for m in members:
+            if not isinstance(m.impedance, (FixedImpedance, TabulatedImpedance)):
+                raise ConfigError(
+                    f"{m.name}: a general callable impedance cannot run in a batch (it is "
+                    "discretised at every tick); tabulate it at the control period with "
+                    "TabulatedImpedance.sample(impedance, period, dt)"
+                )
+        kinds = {type(m.impedance).__name__ for m in members}
+        if len(kinds) > 1:
+            raise ConfigError(
+                f"the members of a batch differ in the impedance kind ({', '.join(sorted(kinds))})"
+                ": run fixed and tabulated impedances in separate batches"
+            )
+        lengths = {getattr(m.impedance, "k", 1) for m in members}
+        if len(lengths) > 1:
+            raise ConfigError(
+                f"the members of a batch differ in the impedance table length k "
+                f"({sorted(lengths)}): tabulate them over one period at one step, or run them in "
+                "separate batches"
+            )
+        tanks = [m.tank for m in members]
+        if any(t is None for t in tanks) and any(t is not None for t in tanks):
+            raise ConfigError(
+                "some members of the batch have an energy tank and some do not: batch them "
+                "separately"
+            )
+        first = members[0].impedance
+        if all(_same_impedance(m.impedance, first) for m in members[1:]):
+            impedance, designs = first, [first]
+        else:
+            impedance = tuple(m.impedance for m in members)
+            designs = list(impedance)
+        inner = type(members[0].inner).stack([m.inner for m in members])
+        names = {m.name for m in members}
+        name = members[0].name if len(names) == 1 else None
+        tank = None if tanks[0] is None else EnergyTank.stack(tanks)
+        new = cls.__new__(cls)
+        new._build(inner, impedance, designs, n, name, tank, len(members))
+        return new
+
+    def _scalar_or_rows(self, values: np.ndarray, kind: type = float):
+        """A per-run quantity: the (B,) array of a batch, or one run's value as ``kind``."""
+        return values if self.batch is not None else kind(values[0])
+
+    @property
+    def produced_energy(self):
+        """With a tank, Σ of the storage increases ΔH > 0 the tank paid for [J]."""
+        return self._scalar_or_rows(self._produced)
+
+    @property
+    def released_energy(self):
+        """With a tank, Σ of the decreases −ΔH > 0 the tank received [J]."""
+        return self._scalar_or_rows(self._released)
+
+    @property
+    def held_ticks(self):
+        """With a tank, the number of ticks at which the scheduled triple was refused."""
+        return self._scalar_or_rows(self._held, int)
+
+    @property
+    def tank_energy(self):
+        """With a tank, its level after the last tick [J]; NaN without a tank."""
+        return self._scalar_or_rows(self._level)
+
+    @property
+    def dissipated(self):
+        """The energy the impedance loop dissipated over the last tick (with a tank) [J]."""
+        return self._scalar_or_rows(self._dissipated)
+
+    @property
+    def in_use(self):
+        """With a tank, the table index of the triple in use."""
+        return self._scalar_or_rows(self._uses, int)
 
     def reset(self, dt: float) -> None:
         """Zero ξ, ξ̇, precompute the step matrices for period dt [s], and reset the inner loop.
@@ -299,80 +506,79 @@ class ImpedanceController(Controller):
         if not (np.isfinite(dt) and dt > 0.0):
             raise ConfigError(f"control period dt must be positive, got {dt!r}")
         self.dt = float(dt)
-        imp = self.impedance
+        first = self._designs[0]
         self._mode = "call"
-        if isinstance(imp, TabulatedImpedance) and abs(imp.dt - dt) > 1e-9 * dt:
-            raise ImpedanceError(
-                f"the tabulated impedance is sampled every {imp.dt} s but the control period is "
-                f"{dt} s: tabulate it at the control period"
+        if isinstance(first, (TabulatedImpedance, FixedImpedance)):
+            tank = self.tank is not None
+            cache: dict[int, dict] = {}  # runs that share a design object compute it once
+            for imp in self._designs:
+                if id(imp) not in cache:
+                    cache[id(imp)] = _tables(imp, self.dt, tank)
+            tables = [cache[id(imp)] for imp in self._designs]
+            # One design: (k, 3n, 3n); one per run: (k, B, 3n, 3n), so that the tick's G_k is
+            # one contiguous (B, 3n, 3n) block.
+            join = (
+                (lambda key: tables[0][key])
+                if len(tables) == 1
+                else (lambda key: np.ascontiguousarray(np.stack([t[key] for t in tables], axis=1)))
             )
-        if isinstance(imp, (TabulatedImpedance, FixedImpedance)):
-            tabulated = isinstance(imp, TabulatedImpedance)
-            if tabulated:
-                stack = imp.Md, imp.Cd, imp.Kd
-            else:
-                stack = tuple(np.atleast_2d(a)[None] for a in imp(0.0))
-            # Thousands of tiny (9×9) LAPACK/BLAS calls: with the BLAS's own thread pool on a
-            # loaded machine each call can stall (8.6 s instead of 0.03 s measured here), so
-            # they run single-threaded.
-            self._mode = "table" if tabulated else "fixed"
-            with threadpool_limits(limits=1):
-                A, B = _systems(*stack)
-                self._G = _step_matrices(A, B, dt)
-                self._k = len(A)
-                if tabulated and self.tank is not None:
-                    self._prepare_tank(A, B, stack, dt)  # switches the mode to "tank"
+            self._G = join("G")
+            self._k = len(self._G)
+            self._mode = "table" if isinstance(first, TabulatedImpedance) else "fixed"
+            if "G_hold" in tables[0]:
+                self._G_hold, self._W_hold, self._S_tab = (
+                    t.reshape(t.shape[0], -1, *t.shape[-2:])  # (k, 1 or B, ·, ·)
+                    for t in map(join, ("G_hold", "W_hold", "S"))
+                )
+                self._mode = "tank"
         self._xu[:] = 0.0
         self._res[:] = 0.0
         self._last[:] = 0.0
-        self.produced_energy = 0.0
-        self.released_energy = 0.0
-        self.held_ticks = 0
+        self._produced[:] = 0.0
+        self._released[:] = 0.0
+        self._held[:] = 0
+        self._dissipated[:] = 0.0
+        self._uses[:] = 0
         if self.tank is not None:
             self.tank.reset()
-            self.tank_energy = self.tank.energy
+            # One run: its tank's arithmetic runs on a private stacked copy (one implementation
+            # for one run and a batch), whose level is written back to the tank every tick.
+            self._bank = self.tank if self.batch is not None else EnergyTank.stack([self.tank])
+            self._level[:] = self._bank.energy
         self.inner.reset(dt)
 
-    def _prepare_tank(self, A, B, stack, dt: float) -> None:
-        """Hold matrices G_j (the j-th triple constant over the tick) and dissipation W_j."""
-        k, n2, n = B.shape
-        F = np.zeros((k, n2 + n, n2 + n))
-        F[:, :n2, :n2] = A
-        F[:, :n2, n2:] = B
-        G = scipy.linalg.expm(F * dt)
-        G[:, n2:, :n2] = A[:, n:]
-        G[:, n2:, n2:] = B[:, n:]
-        self._G_hold = G
-        self._W_hold = dissipation_matrices(F, stack[1], dt)
-        self._Md_tab, self._Kd_tab = stack[0], stack[2]
-        self._use = 0
-        self._mode = "tank"
-
     def _tank_matrix(self, t: float) -> np.ndarray:
-        """Choose the triple in use for this tick (pay the tank, or hold), and fill the tank."""
+        """Choose each run's triple for this tick (pay its tank, or hold), and fill the tanks.
+
+        Returns the (B, 3n, 3n) step matrices in use, one per row.
+        """
         s = int(round(t / self.dt)) % self._k
-        n, xu, tank = self.n, self._xu, self.tank
-        if s != self._use:
-            xi, xd = xu[:n], xu[n : 2 * n]
-            dM = self._Md_tab[s] - self._Md_tab[self._use]
-            dK = self._Kd_tab[s] - self._Kd_tab[self._use]
-            delta = 0.5 * (xd @ dM @ xd + xi @ dK @ xi)
-            if tank.request(delta):
-                self._use = s
-                if delta > 0.0:
-                    self.produced_energy += delta
-                else:
-                    self.released_energy -= delta
-            else:
-                self.held_ticks += 1
-        u = self._use
-        self.dissipated = float(xu @ self._W_hold[u] @ xu)
-        tank.fill(self.dissipated)
-        self.tank_energy = tank.energy
-        return self._G_hold[u]
+        uses, design, bank, x, xu = self._uses, self._design_row, self._bank, self._x, self._xu
+        ask = uses != s
+        if ask.any():
+            # ΔH = ½ xᵀ (S_s − S_use) x with x = [ξ; ξ̇] and S = blockdiag(K_d, M_d)
+            change = self._S_tab[s, design]
+            change -= self._S_tab[uses, design]
+            _einsum("bij,bj->bi", change, x, out=self._sx)
+            delta = _einsum("bi,bi->b", self._sx, x, out=self._delta)
+            delta *= 0.5
+            ok = bank.request(delta, where=ask)
+            pay = delta > 0.0
+            pay &= ok
+            np.add(self._produced, delta, out=self._produced, where=pay)
+            np.subtract(self._released, delta, out=self._released, where=ok ^ pay)
+            self._held += ask ^ ok  # ok only where asked: the refused requests
+            np.copyto(uses, s, where=ok)
+        _einsum("bij,bj->bi", self._W_hold[uses, design], xu, out=self._wz)
+        _einsum("bi,bi->b", self._wz, xu, out=self._dissipated)  # z_kᵀ W z_k
+        bank.fill(self._dissipated)
+        self._level[:] = bank.energy
+        if self.batch is None:
+            self.tank.energy = float(self._level[0])
+        return self._G_hold[uses, design]
 
     def _matrix_at(self, t: float) -> np.ndarray:
-        """The slow path for a general callable: G at time t."""
+        """The slow path for a general callable (one run only): G at time t."""
         triples = [[np.atleast_2d(a) for a in self.impedance(s)] for s in (t, t + self.dt)]
         A, B = _systems(*(np.array([tr[j] for tr in triples]) for j in range(3)))
         return _step_matrices(A, B, self.dt)[0]
@@ -380,26 +586,30 @@ class ImpedanceController(Controller):
     def step(self, m: Measurement) -> np.ndarray:
         """Advance the impedance by one tick and return the inner controller's τ [N·m].
 
+        ``m`` holds (n,) arrays for one run, (B, n) for a batch; the torque has the same shape.
         On return, ``m.q_ref``, ``m.qd_ref``, ``m.qdd_ref`` hold θ_r, θ̇_r, θ̈_r.
         """
-        xu, n2 = self._xu, 2 * self.n
-        xu[n2:] = m.tau_e
-        if self._mode == "table":
+        self._tau_e[...] = m.tau_e
+        mode = self._mode
+        subscripts = self._subscripts
+        if mode == "table":
             G = self._G[int(round(m.t / self.dt)) % self._k]
-        elif self._mode == "fixed":
+        elif mode == "fixed":
             G = self._G[0]
-        elif self._mode == "tank":
+        elif mode == "tank":
             G = self._tank_matrix(m.t)
+            subscripts = "bij,bj->bi"
         else:
             G = self._matrix_at(m.t)
-        np.dot(G, xu, out=self._res)  # [x_{k+1}; ξ̈_k]
-        self._last[:] = xu[:n2]  # ξ_k, ξ̇_k (the views xi, xi_dot)
+        # [x_{k+1}; ξ̈_k] per row; einsum, not BLAS, so that a row does not depend on the batch
+        _einsum(subscripts, G, self._xu, out=self._res)
+        self._last[...] = self._x  # ξ_k, ξ̇_k (the views xi, xi_dot)
         m.q_ref += self.xi
         m.qd_ref += self.xi_dot
         m.qdd_ref += self.xi_ddot
         if self.reference_filter is not None:
             self.reference_filter(m.q_ref, m.qd_ref, m.qdd_ref)
-        self.theta_r[:] = m.q_ref
+        self.theta_r[...] = m.q_ref
         tau = self.inner.step(m)
-        xu[:n2] = self._res[:n2]
+        self._x[...] = self._res_x
         return tau

@@ -13,12 +13,20 @@ model error, disturbance and interaction torque (in N·m, per joint).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
 
-from exopin.controllers.base import Controller, Measurement
+from exopin.controllers.base import (
+    Controller,
+    Measurement,
+    check_members,
+    same_object,
+    stack_objects,
+    stack_per_run,
+)
 from exopin.errors import ConfigError
 from exopin.validation import joint_array
 
@@ -78,13 +86,18 @@ class SMCGains:
 class SMC(Controller):
     """Conventional sliding mode controller with the exact sign.
 
+    One implementation for one run ((n,) arrays) and a batch of runs ((B, n), :meth:`stack`):
+    the law is element-wise per joint, and RNEA is called once per row.
+
     Args:
         model: the nominal model.
         gains: the gains (default :class:`SMCGains`).
         name: name in logs and tables.
 
     Attributes:
-        s: the sliding variable of the last step [rad/s], shape (n,).
+        s: the sliding variable of the last step [rad/s]: (n,) for one run, (B, n) for a batch.
+        gains: the :class:`SMCGains`; for a batch, the tuple of the members' gains, in order.
+        batch: B for a stacked controller, None for one built directly.
         log_signals: the per-joint attributes a closed loop may log each tick.
     """
 
@@ -93,27 +106,57 @@ class SMC(Controller):
     def __init__(self, model: pin.Model, gains: SMCGains | None = None, name: str = "smc"):
         if not isinstance(model, pin.Model):
             raise ConfigError(f"SMC needs a pinocchio.Model, got {type(model).__name__}")
-        self.model = model
-        self.data = model.createData()
         self.gains = SMCGains() if gains is None else gains
         self.name = name
         n = model.nv
-        self.n = n
-        self._Lambda = joint_array(self.gains.Lambda_s, n, "SMC Lambda_s")
-        self._K = joint_array(self.gains.K, n, "SMC K")
-        self.s = np.zeros(n)
-        self._ed = np.zeros(n)
-        self._a = np.zeros(n)
-        self._tmp = np.zeros(n)
+        Lambda = joint_array(self.gains.Lambda_s, n, "SMC Lambda_s")
+        self._build(model, None, Lambda, joint_array(self.gains.K, n, "SMC K"))
+
+    @classmethod
+    def stack(cls, members: Sequence[SMC]) -> SMC:
+        """One SMC running ``members`` as a batch, in order (see :class:`Controller`).
+
+        Per run: Λ_s, K. Shared: the nominal model (the same ``pinocchio.Model`` object).
+        The members are not modified.
+
+        Raises:
+            ConfigError: no member, a member of another class, or members on different models.
+        """
+        members = check_members(members, cls)
+        model = same_object(members, "model", "nominal model")
+        self = cls.__new__(cls)
+        self.gains = stack_objects(members, "gains")
+        self.name = members[0].name
+        Lambda, K = stack_per_run(members, "_Lambda"), stack_per_run(members, "_K")
+        self._build(model, len(K), Lambda, K)
+        return self
+
+    def _build(self, model: pin.Model, batch: int | None, Lambda: np.ndarray, K: np.ndarray):
+        """Hold the model and gains, allocate the buffers: (n,) for one run, (B, n) for a batch."""
+        self.model = model
+        self.data = model.createData()  # one for a batch: its rows are computed in turn
+        self.n = n = model.nv
+        self.batch = batch
+        shape = (n,) if batch is None else (batch, n)
+        self._Lambda, self._K = Lambda, K
+        self.s = np.zeros(shape)
+        self._ed = np.zeros(shape)
+        self._a = np.zeros(shape)
+        self._tmp = np.zeros(shape)
+        self._tau = np.zeros(shape)
 
     def reset(self, dt: float) -> None:
         """SMC has no internal state; ``dt`` is accepted for the protocol."""
         if not (np.isfinite(dt) and dt > 0.0):
             raise ConfigError(f"control period dt must be positive, got {dt!r}")
-        self.s[:] = 0.0
+        self.s[...] = 0.0
 
     def step(self, m: Measurement) -> np.ndarray:
-        """Return τ = M̂(θ̈_r − Λ_s ė) + Ĉθ̇ + Ĝ − K sgn(s) [N·m]."""
+        """Return τ = M̂(θ̈_r − Λ_s ė) + Ĉθ̇ + Ĝ − K sgn(s) [N·m] (one RNEA call per run).
+
+        (n,) for one run (a new array), (B, n) for a batch (an internal buffer, overwritten
+        next step).
+        """
         s, ed, a, tmp = self.s, self._ed, self._a, self._tmp
         np.subtract(m.qd, m.qd_ref, out=ed)
         np.subtract(m.q, m.q_ref, out=s)
@@ -121,7 +164,12 @@ class SMC(Controller):
         s += ed
         np.multiply(self._Lambda, ed, out=tmp)
         np.subtract(m.qdd_ref, tmp, out=a)
-        tau = pin.rnea(self.model, self.data, m.q, m.qd, a)
+        if self.batch is None:
+            tau = pin.rnea(self.model, self.data, m.q, m.qd, a)
+        else:
+            model, data, q, qd, tau = self.model, self.data, m.q, m.qd, self._tau
+            for b in range(self.batch):
+                tau[b] = pin.rnea(model, data, q[b], qd[b], a[b])
         np.sign(s, out=tmp)
         tmp *= self._K
         tau -= tmp

@@ -19,14 +19,15 @@ from __future__ import annotations
 import json
 import math
 import time
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import lru_cache
 from typing import Any
 
 from exopin.controllers import TabulatedImpedance
-from exopin.errors import SimulationDiverged
+from exopin.errors import ConfigError, SimulationDiverged
 from exopin.metrics import METRIC_KEYS, compute_metrics
+from exopin.resources import DEFAULT_BATCH  # noqa: F401 - re-exported for the study
 
 
 @dataclass(frozen=True, eq=False)
@@ -162,56 +163,105 @@ def _reference(robot_key: str, key: str):
 
 
 def evaluate_run(spec: RunSpec) -> RunResult:
-    """Run ``spec`` and return its metrics (the function every worker calls).
+    """Run ``spec`` and return its metrics: the batch of one of :func:`evaluate_batch`."""
+    return evaluate_batch([spec])[0]
 
+
+def evaluate_batch(specs: Sequence[RunSpec]) -> list[RunResult]:
+    """Run ``specs`` as one batch of the closed loop (the function every worker calls).
+
+    The specs must name one controller on one trajectory (what :func:`batches` groups); each
+    keeps its own sampled plant, patient, noise and gains. The metrics of each run are computed
+    as soon as the batch ends and its logs dropped, so a worker holds at most one batch of logs
+    (:func:`exopin.resources.run_size` bytes per run). A run's result does not depend on the
+    batch it ran in (the loop is bit-identical per run, :func:`exopin.simulation.run_batch`).
     The nominal robot and the reference are built once per process and reused (they depend only
-    on the ``[robot]`` table and on the trajectory, period and joint mapping).
+    on the ``[robot]`` table and on the trajectory, period and joint mapping). ``wall_time_s`` of
+    each run is the batch's wall time divided by its size.
     """
     from exopin.experiment import assemble_run
-    from exopin.simulation import run
+    from exopin.simulation import run_batch
 
     _limit_blas_threads()
-    config = spec.config
-    robot_key = json.dumps(config.get("robot", {}), sort_keys=True)
-    scenario = config["scenario"]
-    reference_key = json.dumps(
-        {
-            "scenario": {"trajectory": scenario["trajectory"], "period": scenario["period"]},
-            "trajectory": config.get("trajectory", {}),
-        },
-        sort_keys=True,
-    )
-    robot = _robot(robot_key)
-    reference = _reference(robot_key, reference_key)
-    world, controller = assemble_run(
-        config, spec.controller, robot=robot, reference=reference, impedance=spec.impedance
-    )
-    duration = float(len(world.t) * world.dt)
-    start = time.perf_counter()
-    try:
-        log = run(world, controller)
-    except SimulationDiverged as exc:
-        n = robot.n
-        return RunResult(
-            spec.sample,
-            spec.trajectory,
-            spec.controller,
-            diverged=True,
-            diverged_at=float(exc.time),
-            metrics={k: [math.nan] * n for k in METRIC_KEYS},
-            simulated_s=float(exc.time),
-            wall_time_s=time.perf_counter() - start,
+    specs = list(specs)
+    worlds, controllers = [], []
+    for spec in specs:
+        config = spec.config
+        robot_key = json.dumps(config.get("robot", {}), sort_keys=True)
+        scenario = config["scenario"]
+        reference_key = json.dumps(
+            {
+                "scenario": {"trajectory": scenario["trajectory"], "period": scenario["period"]},
+                "trajectory": config.get("trajectory", {}),
+            },
+            sort_keys=True,
         )
-    stops = [e for e in getattr(log, "events", []) if e.get("stop")]
-    return RunResult(
-        spec.sample,
-        spec.trajectory,
-        spec.controller,
-        diverged=False,
-        diverged_at=None,
-        metrics=compute_metrics(log),
-        stop=str(stops[0]["kind"]) if stops else None,
-        stopped_at=float(stops[0]["time"]) if stops else None,
-        simulated_s=duration,
-        wall_time_s=time.perf_counter() - start,
-    )
+        robot = _robot(robot_key)
+        world, controller = assemble_run(
+            config,
+            spec.controller,
+            robot=robot,
+            reference=_reference(robot_key, reference_key),
+            impedance=spec.impedance,
+        )
+        worlds.append(world)
+        controllers.append(controller)
+    start = time.perf_counter()
+    outcomes = run_batch(worlds, controllers)
+    wall = (time.perf_counter() - start) / len(specs)
+    results = []
+    for spec, world, outcome in zip(specs, worlds, outcomes, strict=True):
+        n = world.robot.n
+        if isinstance(outcome, SimulationDiverged):
+            results.append(
+                RunResult(
+                    spec.sample,
+                    spec.trajectory,
+                    spec.controller,
+                    diverged=True,
+                    diverged_at=float(outcome.time),
+                    metrics={k: [math.nan] * n for k in METRIC_KEYS},
+                    simulated_s=float(outcome.time),
+                    wall_time_s=wall,
+                )
+            )
+            continue
+        stops = [e for e in outcome.events if e.get("stop")]
+        results.append(
+            RunResult(
+                spec.sample,
+                spec.trajectory,
+                spec.controller,
+                diverged=False,
+                diverged_at=None,
+                metrics=compute_metrics(outcome),
+                stop=str(stops[0]["kind"]) if stops else None,
+                stopped_at=float(stops[0]["time"]) if stops else None,
+                simulated_s=float(len(world.t) * world.dt),
+                wall_time_s=wall,
+            )
+        )
+    return results
+
+
+def balanced_batch(size: int, runs: int, workers: int) -> int:
+    """The batch size to use: at most ``size``, and small enough that every worker gets work
+    (``runs`` split over ``workers``); the results do not depend on it."""
+    return max(1, min(int(size), math.ceil(max(int(runs), 1) / max(int(workers), 1))))
+
+
+def batches(specs: Sequence[RunSpec], size: int) -> list[list[RunSpec]]:
+    """The specs in batches of at most ``size``, each of one controller on one trajectory.
+
+    In the order of ``specs`` within each (trajectory, controller), groups in the order they
+    first appear; a result never depends on the batching (each run is bit-identical alone).
+    """
+    if int(size) != size or size < 1:
+        raise ConfigError(f"the batch size must be a positive integer, got {size!r}")
+    groups: dict[tuple[str, str], list[RunSpec]] = {}
+    for spec in specs:
+        groups.setdefault((spec.trajectory, spec.controller), []).append(spec)
+    out = []
+    for group in groups.values():
+        out.extend(group[i : i + int(size)] for i in range(0, len(group), int(size)))
+    return out

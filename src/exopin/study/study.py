@@ -40,7 +40,14 @@ from exopin.scenario import (
 from exopin.scenario.robot import resolve_path
 from exopin.study.executor import Backend, InlineBackend
 from exopin.study.journal import Journal
-from exopin.study.runs import RunResult, RunSpec, evaluate_run
+from exopin.study.runs import (
+    DEFAULT_BATCH,
+    RunResult,
+    RunSpec,
+    balanced_batch,
+    batches,
+    evaluate_batch,
+)
 from exopin.study.sampling import Sample, ScenarioDistribution, draw_samples
 
 #: Bump when the meaning of a stored run or the components of :meth:`Study.inputs` change
@@ -358,6 +365,7 @@ def run_study(
     backend: Backend | None = None,
     progress: Progress | None = None,
     fresh: bool = False,
+    batch: int = DEFAULT_BATCH,
 ) -> StudyResult:
     """Run every run of ``study`` not yet in ``out_dir``'s journal.
 
@@ -368,6 +376,9 @@ def run_study(
         progress: called with (done, running, waiting) at the start and after each run.
         fresh: start again in ``out_dir``: its old journal is moved aside (``runs.old.jsonl``),
             not resumed (:mod:`.journal`).
+        batch: runs per batch of the closed loop at most (:func:`~exopin.study.runs.batches`;
+            fewer when the work would not fill every worker): the backend ships batches, not
+            runs. The results do not depend on it.
 
     Raises:
         ConfigError: bad input (before any run starts).
@@ -381,6 +392,7 @@ def run_study(
         int(study.samples) * len(study.trajectories) * len(study.controllers),
         1 if backend is None else backend.workers,
         what="the study",
+        batch=batch,
     )
     samples = draw_samples(
         config, joint_names, study.seed, study.samples, study.stream, study.distribution
@@ -407,11 +419,15 @@ def run_study(
 
     report(0)
     start = time.perf_counter()
-    for count, (_, result) in enumerate(backend.map_unordered(evaluate_run, todo), 1):
-        if journal is not None:
-            journal.append(result)
-        done[result.run_id] = result
-        simulated += result.simulated_s
+    count = 0
+    size = balanced_batch(batch, len(todo), backend.workers)
+    for _, chunk in backend.map_unordered(evaluate_batch, batches(todo, size)):
+        for result in chunk:
+            if journal is not None:
+                journal.append(result)
+            done[result.run_id] = result
+            simulated += result.simulated_s
+            count += 1
         report(count)
     wall = time.perf_counter() - start
     timing = {
@@ -421,6 +437,7 @@ def run_study(
         "throughput": simulated / wall if wall > 0 and todo else None,
         "workers": backend.workers,
         "backend": backend.name,
+        "batch": size,
         "total_runs": total,
     }
     results = [done[s.run_id] for s in specs]
