@@ -32,6 +32,15 @@ Targets, bounds and settings come from the [impedance] table of a TOML file (--c
 Phase φ = 0 at heel strike; stance ≈ 0–60 %, swing ≈ 60–100 %. Joints without an entry use the
 default schedule of their name (stiff in stance, compliant in swing; see exopin.impedance.targets).
 Command-line options override the file.
+
+--gallery DIR also writes the README's table of the design into DIR/impedance_<conditions>.md
+(targets and design of K_d per joint, the certificate's margins; no timings), and with --benchmark
+the table of the design times into DIR/impedance_benchmark.md, each recorded with its provenance
+in DIR/provenance.json:
+
+    python scripts/design_impedance.py --gallery viz
+    python scripts/design_impedance.py --conditions paper --out results/paper.npz --gallery viz
+    python scripts/design_impedance.py --benchmark --gallery viz
 """
 
 from __future__ import annotations
@@ -86,7 +95,142 @@ def parser() -> argparse.ArgumentParser:
         help="draw profiles vs targets (to PATH, default: --out with .png)",
     )
     p.add_argument("--benchmark", action="store_true", help="time grids 50/100/200/400 and exit")
+    p.add_argument(
+        "--gallery",
+        help="also write the README's Markdown table (impedance_<conditions>.md, or with "
+        "--benchmark impedance_benchmark.md) into this folder, e.g. viz",
+    )
     return p
+
+
+#: The design-time targets of the 200-point 3×3 design [s]: at a fixed α, and with the α search.
+TIME_TARGETS = {"grid": 200, "fixed_total_s": 0.5, "auto_total_s": 2.0}
+
+
+def _gallery_name(args: argparse.Namespace, conditions: str = "corrected") -> str:
+    return "impedance_benchmark.md" if args.benchmark else f"impedance_{conditions}.md"
+
+
+def _write_gallery(folder: str, name: str, text: str) -> Path:
+    """Write ``text`` atomically into the gallery and record where it came from."""
+    import sys
+
+    from exopin.cli import write_text_atomic
+    from exopin.readme import provenance, record_provenance
+
+    path = Path(folder) / name
+    write_text_atomic(path, text)
+    record_provenance(folder, [name], provenance(sys.argv))
+    return path
+
+
+def design_markdown(design) -> str:
+    """The README's table of a certified design: K_d per joint, the certificate's margins."""
+    import numpy as np
+
+    from exopin.impedance.certificate import dense_phase
+    from exopin.impedance.conditions import CONDITIONS
+
+    c = design.certificate
+    phase = dense_phase(design.grid, design.dense_factor)
+    designed = design.profile.evaluate_phase(phase, design.period).Kd
+    lines = [
+        "Written by `scripts/design_impedance.py --gallery` (conditions "
+        f"{design.conditions}, structure {design.structure}, grid {design.grid}, T = "
+        f"{design.period:g} s): do not edit.",
+        "",
+        "| joint | K_d target, min–max [N·m/rad] | K_d designed, min–max [N·m/rad] |",
+        "|---|---|---|",
+    ]
+    target = design.targets.sample(phase)["K_d"] if design.targets is not None else None
+    for j, joint in enumerate(design.joint_names):
+        d = designed[:, j, j]
+        cell = "—" if target is None else f"{target[:, j, j].min():.4g}–{target[:, j, j].max():.4g}"
+        lines.append(f"| {joint.replace('_', ' ')} | {cell} | {np.min(d):.4g}–{np.max(d):.4g} |")
+    r = c.required
+    lines += [
+        "",
+        f"| condition (α = {c.alpha:.4g} 1/s, {c.n_dense}-point grid) | margin | required | "
+        "binds at [% of the cycle] |",
+        "|---|---:|---:|---:|",
+    ]
+    units = ("N·m·s/rad", "N·m/(rad·s)", "N·m/rad")
+    for cond, margin, need, at, unit in zip(
+        CONDITIONS["corrected"],
+        (c.margin_32, c.margin_33, c.margin_mu),
+        (r.eps_32, r.eps_33, r.mu_min),
+        (c.phase_32, c.phase_33, c.phase_mu),
+        units,
+        strict=True,
+    ):
+        lines.append(
+            f"| {cond.label} {cond.formula} | {margin:.4g} {unit} | {need:g} | {100 * at:.0f} |"
+        )
+    for cond, margin, need, at, unit in zip(
+        CONDITIONS["paper"],
+        (c.paper_margin_32, c.paper_margin_33),
+        (r.eps_32, r.eps_33),
+        (c.paper_phase_32, c.paper_phase_33),
+        units[:2],
+        strict=True,
+    ):
+        lines.append(
+            f"| paper {cond.label} {cond.formula} | {margin:.4g} {unit} | {need:g} | "
+            f"{100 * at:.0f} |"
+        )
+    lines += [
+        "",
+        f"Floquet spectral radius {c.floquet_radius:.2g} ("
+        + ("stable" if c.floquet_ok else "UNSTABLE")
+        + "); smallest eigenvalues over the cycle: "
+        + ", ".join(f"{k} {v:.4g}" for k, v in c.min_eig.items())
+        + "; "
+        + ("certified" if c.certified else "NOT certified")
+        + " (corrected conditions with their margins and Floquet radius < 1); the paper's "
+        + ("conditions hold with the same margins." if c.paper_ok else "conditions fail."),
+    ]
+    return "\n".join(lines) + "\n"
+
+
+def benchmark_markdown(rows: list[dict]) -> str:
+    """The README's table of the design times, and whether the 200-point targets are met."""
+    import os
+
+    lines = [
+        "Written by `scripts/design_impedance.py --benchmark --gallery` (the 3×3 default targets; "
+        f"seconds, wall clock on "
+        f"{os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f} at the end; "
+        '"auto α" includes the certificate): do not edit.',
+        "",
+        "| structure | grid | build | compile | solve | certify | fixed α total | auto α total "
+        "(solves) |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['structure']} | {r['grid']} | {r['build_s']:.3f} | {r['compile_s']:.3f} | "
+            f"{r['solve_s']:.3f} | {r['certify_s']:.3f} | {r['fixed_total_s']:.3f} | "
+            f"{r.get('auto_total_s', float('nan')):.3f} ({r.get('auto_solves', 0)}) |"
+        )
+    grid = TIME_TARGETS["grid"]
+    verdicts = []
+    for r in rows:
+        if r["grid"] != grid or "auto_total_s" not in r:
+            continue
+        words = [
+            f"{label} {r[key]:.2f} s: " + ("met" if r[key] < TIME_TARGETS[key] else "missed")
+            for label, key in (("fixed α", "fixed_total_s"), ("auto α", "auto_total_s"))
+        ]
+        verdicts.append(f"{r['structure']} targets " + ", ".join(words))
+    if verdicts:
+        lines += [
+            "",
+            f"The {grid}-point targets (< {TIME_TARGETS['fixed_total_s']:g} s at a fixed α, "
+            f"< {TIME_TARGETS['auto_total_s']:g} s with the α search): "
+            + "; ".join(verdicts)
+            + ".",
+        ]
+    return "\n".join(lines) + "\n"
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -97,8 +241,21 @@ def main(argv: Sequence[str] | None = None) -> int:
         check_output_file(args.out, "--out")
         if args.plot is not None:
             check_output_file(args.plot or Path(args.out).with_suffix(".png"), "--plot")
+    if args.gallery is not None:
+        from exopin.cli import check_output_dir
+        from exopin.readme import MANIFEST
+
+        check_output_dir(args.gallery, create=False, option="--gallery")
+        # the conditions may come from the configuration: either name may be written
+        names = [_gallery_name(args, c) for c in ("corrected", "paper")]
+        for name in (*dict.fromkeys(names), MANIFEST):
+            check_output_file(Path(args.gallery) / name, "--gallery")
     if args.benchmark:
-        print(format_benchmark(benchmark_design(structures=("diagonal", "full"))))
+        rows = benchmark_design(structures=("diagonal", "full"))
+        print(format_benchmark(rows))
+        if args.gallery is not None:
+            path = _write_gallery(args.gallery, _gallery_name(args), benchmark_markdown(rows))
+            print(f"wrote {path}")
         return 0
     # The robot as the simulator builds it: the config's [robot] table (active joints, locked and
     # passive ones), with --urdf overriding its file.
@@ -144,6 +301,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         )
     out = design.save(args.out)
     print(f"wrote {out}")
+    if args.gallery is not None:
+        name = _gallery_name(args, design.conditions)
+        print(f"wrote {_write_gallery(args.gallery, name, design_markdown(design))}")
     if args.plot is not None:
         from exopin.impedance.plot import save_design_figure
 

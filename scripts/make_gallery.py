@@ -1,9 +1,9 @@
 #!/usr/bin/env python
 """Regenerate the gallery in viz/: Fig 3, 5, 6 and Table 2 of the shipped default comparison, and
 the recorded Meshcat animation of IMP-ASMC on the natural gait, indexed by viz/README.md; and the
-README's tables of the longer studies: robustness_<gait>.md from the robustness study's
-summary.json, safety_realism.md from the safety report's JSON (each kept as it is if its source is
-not there).
+README's tables of the longer studies: robustness_<gait>.md and robustness_verdicts.md from the
+robustness study's summary.json, safety_<section>.md (effort, resist, start, realism, energy) from
+the safety report's JSON (each kept as it is if its source is not there).
 
 Runs all seven controllers on the shipped defaults (natural gait, 10 s, seed 1; about a minute per
 core), or reuses a comparison already written by scripts/simulate.py with --from DIR. Records in
@@ -39,7 +39,16 @@ FIGURES = {
 }
 ANIMATION = "imp-asmc_natural.html"
 #: The studies' tables (:func:`study_tables`) and the gallery's manifest of provenance.
-STUDY_TABLES = ("robustness_natural.md", "robustness_second.md", "safety_realism.md")
+STUDY_TABLES = (
+    "robustness_natural.md",
+    "robustness_second.md",
+    "robustness_verdicts.md",
+    "safety_effort.md",
+    "safety_resist.md",
+    "safety_start.md",
+    "safety_realism.md",
+    "safety_energy.md",
+)
 MANIFEST = "provenance.json"
 
 
@@ -54,13 +63,13 @@ def main(argv=None) -> int:
     p.add_argument(
         "--robustness",
         default="results/robustness",
-        help="the robustness study whose summary.json gives robustness_<gait>.md "
-        "(default results/robustness)",
+        help="the robustness study whose summary.json gives robustness_<gait>.md and "
+        "robustness_verdicts.md (default results/robustness)",
     )
     p.add_argument(
         "--safety",
         default="results/safety.json",
-        help="the safety report (scripts/safety_report.py --json) that gives safety_realism.md "
+        help="the safety report (scripts/safety_report.py --json) that gives safety_*.md "
         "(default results/safety.json)",
     )
     p.add_argument(
@@ -212,31 +221,44 @@ def study_tables(args: argparse.Namespace) -> None:
     """Write the README's tables of the robustness study and the safety report, if present."""
     from exopin.cli import write_text_atomic
     from exopin.errors import ExopinError
-    from exopin.readme import realism_table, record_provenance, robustness_table
+    from exopin.readme import (
+        SAFETY_TABLES,
+        record_provenance,
+        robustness_table,
+        robustness_verdicts,
+    )
 
     out = Path(args.out)
     summary_path = Path(args.robustness) / "summary.json"
     if summary_path.is_file():
         summary = _load_json(summary_path, ExopinError)
-        names = []
-        for trajectory in summary.get("statistics", {}):
-            name = f"robustness_{trajectory}.md"
-            write_text_atomic(out / name, robustness_table(summary, trajectory))
-            names.append(name)
-        record_provenance(out, names, summary.get("provenance"), summary_path.as_posix())
-        print(f"wrote {', '.join(names)} from {summary_path}")
+        tables = {
+            f"robustness_{trajectory}.md": robustness_table(summary, trajectory)
+            for trajectory in summary.get("statistics", {})
+        }
+        tables["robustness_verdicts.md"] = robustness_verdicts(summary)
+        for name, text in tables.items():
+            write_text_atomic(out / name, text)
+        record_provenance(out, list(tables), summary.get("provenance"), summary_path.as_posix())
+        print(f"wrote {', '.join(tables)} from {summary_path}")
     else:
         print(f"kept the robustness tables: {summary_path} does not exist", file=sys.stderr)
     safety_path = Path(args.safety)
     if safety_path.is_file():
         safety = _load_json(safety_path, ExopinError)
-        write_text_atomic(out / "safety_realism.md", realism_table(safety))
-        record_provenance(
-            out, ["safety_realism.md"], safety.get("provenance"), safety_path.as_posix()
-        )
-        print(f"wrote safety_realism.md from {safety_path}")
+        names = []
+        for name, table in SAFETY_TABLES.items():
+            try:
+                text = table(safety)
+            except ExopinError as exc:  # a report run with some sections only
+                print(f"kept {name}: {exc}", file=sys.stderr)
+                continue
+            write_text_atomic(out / name, text)
+            names.append(name)
+        record_provenance(out, names, safety.get("provenance"), safety_path.as_posix())
+        print(f"wrote {', '.join(names)} from {safety_path}")
     else:
-        print(f"kept safety_realism.md: {safety_path} does not exist", file=sys.stderr)
+        print(f"kept the safety tables: {safety_path} does not exist", file=sys.stderr)
 
 
 def _load_json(path: Path, error: type[Exception]) -> dict:

@@ -4,9 +4,10 @@
 Writes DIR/natural/ and DIR/second/ (metrics.json, logs, figures: Fig 3-6 on the natural gait,
 Fig 7 on the second), DIR/report.md, and the compact outputs the README includes: DIR/table2.md
 (the average errors of IMP-ASMC, IMP-SMC, IMP-CTC and ASTSM), DIR/paper_natural.md and
-DIR/paper_second.md (the README's table of each gait) and DIR/paper_metrics.json (every metric,
-rounded); with --gallery viz also into viz/, where they are committed (CI regenerates them and
-compares). Prints the verdict on each of the paper's claims.
+DIR/paper_second.md (the README's table of each gait), DIR/paper_verdicts.md (the verdicts of
+both gaits and the numbers they rest on) and DIR/paper_metrics.json (every metric, rounded); with
+--gallery viz also into viz/, where they are committed (CI regenerates them and compares). Prints
+the verdict on each of the paper's claims.
 
 Examples:
     python scripts/reproduce_paper.py --out results/paper --seed 1
@@ -37,8 +38,8 @@ def main(argv=None) -> int:
     p.add_argument("--no-plots", action="store_true", help="skip the figures")
     p.add_argument(
         "--gallery",
-        help="also write the compact outputs (the README's tables, paper_metrics.json) into this "
-        "folder, e.g. viz",
+        help="also write the compact outputs (the README's tables and verdicts, "
+        "paper_metrics.json) into this folder, e.g. viz",
     )
     p.add_argument("--workers", type=int, help="processes (default: one per core)")
     args = p.parse_args(argv)

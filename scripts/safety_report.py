@@ -286,7 +286,7 @@ def main(argv=None) -> int:
         return 0
     names = parse_controllers(args.controllers)
     bench = Bench(config)
-    out: dict = {"controllers": list(names)}
+    out: dict = {"controllers": list(names), "joint_names": list(bench.robot.joint_names)}
     if "1" in args.sections:
         section_stops(bench, names, args.duration, out)
     if "2" in args.sections:

@@ -35,6 +35,8 @@ def test_first_order_lag_step_response_and_impulse_are_exact():
         outs.append(act.step(np.array([1.0]))[0])
         states.append(act.y[0])
     t = k * dt
+    # the exact discretisation: rounding only, measured 2.2e-16 and 1.4e-16 on values ≤ 1
+    # (atol 1e-14 ≈ 50 ulp); a forward-Euler lag would miss by 8e-3 at the first tick
     np.testing.assert_allclose(states, 1.0 - np.exp(-w * t), rtol=0, atol=1e-14)
     np.testing.assert_allclose(np.cumsum(outs) * dt, t - (1.0 - np.exp(-w * t)) / w, atol=1e-14)
     # −3 dB at f: the steady-state gain of a sinusoid at the bandwidth is 1/√2.
@@ -42,6 +44,8 @@ def test_first_order_lag_step_response_and_impulse_are_exact():
     n = 4000
     tt = np.arange(n) * dt
     y = np.array([act.step(np.array([np.sin(w * s)]))[0] for s in tt])
+    # 50 samples a period: the largest sample misses the peak by ≤ 1 − cos(π/50) = 2.0e-3
+    # relative; measured 1.8e-3 low. Another bandwidth (gain 1/√(1 + (f/f_c)²)) misses by more.
     assert np.max(np.abs(y[n // 2 :])) == pytest.approx(1 / math.sqrt(2), rel=2e-3)
 
 
@@ -69,6 +73,8 @@ def test_viscous_friction_decays_the_speed_exponentially():
     plant.reset(np.zeros(1), np.array([2.0]))
     for _ in range(500):
         plant.step(np.zeros(1))
+    # RK4 at 1 ms on a rate of 2.5 /s: measured 4.1e-13 relative; 1e-10 leaves 250×, a wrong
+    # b or I is off by ≥ 1e-3
     assert plant.v[0] == pytest.approx(2.0 * math.exp(-b * 0.5 / inertia), rel=1e-10)
 
 
@@ -79,6 +85,7 @@ def test_coulomb_friction_decelerates_at_a_constant_rate():
     plant.reset(np.zeros(1), np.array([2.0]))
     for _ in range(500):  # v stays above 1.7 rad/s = 170 v_ε: tanh(v/v_ε) = 1
         plant.step(np.zeros(1))
+    # a constant deceleration, integrated exactly by RK4: measured 1.6e-14 relative (500 steps)
     assert plant.v[0] == pytest.approx(2.0 - tau_c * 0.5 / inertia, rel=1e-12)
     with pytest.raises(ConfigError, match="friction"):
         Plant(model, friction=(-1.0, 0.0, 0.01))
@@ -89,7 +96,9 @@ def test_encoder_quantisation_rounds_to_the_nearest_count():
     q = np.linspace(-2.0, 2.0, 10001)
     y = sensors.quantise(q)
     res = 2 * math.pi / 4096
+    # half a count, 1e-12 relative rounding slack (measured 0.4989 counts)
     assert np.max(np.abs(y - q)) <= 0.5 * res * (1 + 1e-12)
+    # whole counts: up to 1300 counts, measured 1.1e-13 off; a half-count offset would be 0.5
     np.testing.assert_allclose(y / res, np.rint(y / res), atol=1e-9)
     # In the loop: the observer starts at the first (quantised) measurement.
     config = load_config(
@@ -102,8 +111,10 @@ def test_encoder_quantisation_rounds_to_the_nearest_count():
     world = build_world(config)
     log = run(world, make_controller("ctc", world.robot, config))
     res = 2 * math.pi / 256
+    # the same rounding (measured identical); 1e-15 rad is rounding slack on values ≤ 1
     np.testing.assert_allclose(log.z1[0], np.rint(world.q0 / res) * res, atol=1e-15)
-    assert np.max(np.abs(log.z1[0] - world.q0)) > 1e-4  # a coarse encoder is visibly coarse
+    # a coarse encoder is visibly coarse: one count is 0.025 rad, measured 0.011 rad off
+    assert np.max(np.abs(log.z1[0] - world.q0)) > 1e-4
 
 
 def test_in_the_loop_the_plant_gets_the_delayed_command():

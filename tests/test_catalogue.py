@@ -10,6 +10,7 @@ Nothing is written in ``--out`` when a run is refused. The whole walk takes abou
 
 import importlib.util
 import json
+import math
 from pathlib import Path
 
 import pytest
@@ -91,6 +92,9 @@ def test_every_legged_model_runs_or_says_why(name, tmp_path, capsys):
         return
     metrics = json.loads((out / "metrics.json").read_text())
     assert set(metrics["controllers"]) == {"ctc"}
+    # it ran to the end and its numbers are numbers (a NaN is written as null)
+    errors = metrics["controllers"]["ctc"]["rms_error_deg"]
+    assert len(errors) == 2 and all(isinstance(e, float) and math.isfinite(e) for e in errors)
     assert metrics["scenario"]["config"]["robot"]["joints"] == [guess.hip, guess.knee]
     capsys.readouterr()
 
@@ -100,7 +104,7 @@ def test_talos_legs_limits_are_repaired_not_a_traceback():
     from exopin.robot import load_robot
 
     robot = load_robot("talos_legs", joints=["leg_left_3_joint", "leg_left_4_joint"])
-    assert robot.n == 2 and (robot.velocity_limits > 0).all()
+    assert robot.n == 2 and (robot.velocity_limits > 0).all()  # the repaired limits are usable
 
 
 def test_suggested_legs_get_clinical_signs_from_the_geometry():

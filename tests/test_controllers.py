@@ -170,13 +170,13 @@ def _asmc_on_double_integrator(gains: ASMCGains, ticks: int = 3000, dt: float = 
     return np.arange(ticks) * dt, S, err
 
 
-def test_asmc_sliding_variable_reaches_and_stays_near_zero():
+def test_asmc_sliding_variable_falls_below_5pct_of_its_start_and_shrinks_with_gamma():
     t, S, err = _asmc_on_double_integrator(ASMCGains())
     late = t > 0.5
     norm = np.linalg.norm(S, axis=1)
     # S starts large (ė(0) = −θ̇_d(0)) and within 0.5 s falls below 5 % of that, for good.
-    assert norm[0] > 1.0
-    assert np.max(norm[late]) < 0.05 * norm[0]
+    assert norm[0] > 1.0  # ‖S_0‖ = ‖θ̇_d(0)‖-dominated: measured 2.67; a start worth the name
+    assert np.max(norm[late]) < 0.05 * norm[0]  # measured 4.47 %: the bound is the claim
     # S does not go to exactly zero: τ = −ΓS − Λ sgn(S) must supply the tracking torque, and
     # with the leakage of eq 17 S is only ultimately bounded (Theorem 1). The bound is set by
     # the gains: with the printed adaptation rate (ρ = 1, where ΓS carries the torque) doubling
@@ -187,9 +187,10 @@ def test_asmc_sliding_variable_reaches_and_stays_near_zero():
         np.max(np.linalg.norm(_asmc_on_double_integrator(g)[1][late], axis=1))
         for g in (printed, stiffer)
     ]
+    # Ideal 0.5 (radius ∝ 1/Γ); measured 0.531: the band tells ∝ 1/Γ from ∝ 1/√Γ (0.71) and Γ⁰.
     assert 0.4 < radius[1] / radius[0] < 0.65
     # Near Ṡ = 0 the error dynamics of eq 26 take the tracking error to (almost) zero.
-    assert np.max(np.abs(err[t > 1.5])) < math.radians(0.05)
+    assert np.max(np.abs(err[t > 1.5])) < math.radians(0.05)  # measured 0.0090°; 5× margin
 
 
 def test_asmc_reset_restores_every_state():
@@ -232,18 +233,22 @@ def test_asmc_anti_windup_stops_the_integral_and_the_adaptation_while_saturated(
     # Without anti-windup the integral of eq 9 grows as the closed form k dt λ1 ‖e‖^(p−1) e.
     plain, cmd, w_plain = _held_error_run(g, limit=0.05, ticks=ticks, dt=dt)
     rate = dt * g.lambda1 * np.linalg.norm(e) ** (g.p_effective - 1.0) * e
+    # rtol: a sum of ≤ 200 equal increments, ≤ 200 ulp ≈ 4e-14 of rounding; measured 3.8e-15.
     np.testing.assert_allclose(plain, np.outer(np.arange(1, ticks + 1), rate), rtol=1e-12)
     assert np.all(cmd[0] == 0.0)  # S_0 = 0: the integral starts at 0 and ė = 0
-    assert np.all(np.abs(cmd[1:]) > 0.05)  # then every command is past the 0.05 N·m limit
+    # then every command is past the 0.05 N·m limit (the limit itself; smallest measured 0.098)
+    assert np.all(np.abs(cmd[1:]) > 0.05)
     # With it, nothing winds up once the first clipped torque is seen (at tick 2, the applied
     # torque of tick 1), and from then on Ω̂ only decays.
     aw = ASMCGains(anti_windup=True)
     held, _, w_held = _held_error_run(aw, limit=0.05, ticks=ticks, dt=dt)
+    # rtol 1e-12 (three lines): one or two increments and one multiply per tick, a few ulp;
+    # measured 0, 0 and 1.1e-16.
     np.testing.assert_allclose(held[0], rate, rtol=1e-12)
     np.testing.assert_allclose(held[1:], np.tile(2 * rate, (ticks - 1, 1)), rtol=1e-12)
     decay = math.exp(-aw.gamma[0] * dt)
     np.testing.assert_allclose(w_held[2:] / w_held[1:-1], decay, rtol=1e-12)
-    assert w_plain[-1] > 10 * w_held[-1]
+    assert w_plain[-1] > 10 * w_held[-1]  # measured 175×: the held Ω̂ did not grow
     # An actuator that follows every command: anti-windup changes nothing, bit for bit.
     free = _held_error_run(aw, limit=np.inf, ticks=ticks, dt=dt)
     for a, b in zip(free, _held_error_run(g, limit=np.inf, ticks=ticks, dt=dt), strict=True):
@@ -281,14 +286,14 @@ def test_ctc_on_the_exact_model_tracks_within_a_tolerance_that_shrinks_with_dt(l
         t, q, qd, _, _ = simulate_leg(CTC(leg), leg, dt, duration=1.0)
         peaks[dt] = np.max(np.abs(q - qd))
     ratio = peaks[2e-3] / peaks[5e-4]
-    assert 3.0 < ratio < 5.0  # the dt ratio is 4
-    assert peaks[5e-4] < math.radians(0.01)
+    assert 3.0 < ratio < 5.0  # the dt ratio is 4 (measured 3.94); O(dt²) would give 16
+    assert peaks[5e-4] < math.radians(0.01)  # measured 0.0058°; 1.7× margin
 
 
 # --- SMC chatters, ASMC does not ------------------------------------------------------------------
 
 
-def test_smc_chatters_and_asmc_does_not(leg):
+def test_smc_chatters_and_asmc_torque_varies_10x_less(leg):
     def total_variation_rate(controller):
         t, q, qd, tau, _ = simulate_leg(
             controller, leg, 1e-3, duration=1.0, plant_dt=1e-3, with_disturbance=True
@@ -299,14 +304,16 @@ def test_smc_chatters_and_asmc_does_not(leg):
     smc = total_variation_rate(SMC(leg))
     asmc = total_variation_rate(ASMC(3))
     # Exact sign: SMC's torque switches by 2K at almost every tick.
-    assert np.all(smc > 10 * asmc)
-    assert np.all(smc > 0.3 * 2 * np.array(UNCERTAINTY_BOUND) / 1e-3)
+    assert np.all(smc > 10 * asmc)  # measured 69× to 1394× (per joint)
+    # 2K/dt is the rate of a switch at every tick; measured 0.89 to 0.95 of it. 0.5: more than
+    # half the ticks switch (was 0.3).
+    assert np.all(smc > 0.5 * 2 * np.array(UNCERTAINTY_BOUND) / 1e-3)
 
 
 # --- ASTSM --------------------------------------------------------------------------------------
 
 
-def test_astsm_keeps_the_sliding_variable_near_its_target_accuracy(leg):
+def test_astsm_keeps_the_sliding_variable_within_its_target_accuracy(leg):
     t, q, qd, tau, s = simulate_leg(
         ASTSM(leg),
         leg,
@@ -317,8 +324,10 @@ def test_astsm_keeps_the_sliding_variable_near_its_target_accuracy(leg):
         q0_offset=np.array([0.02, -0.03, 0.04]),
     )
     mu = ASTSMGains().mu
-    assert np.max(np.abs(s[0])) > 5 * mu
-    assert np.max(np.abs(s[t > 1.0])) < 2 * mu
+    assert np.max(np.abs(s[0])) > 5 * mu  # measured 20 μ: the start is far outside the target
+    # μ is the accuracy the gain adaptation aims for (the gain shrinks inside |s| < μ);
+    # measured 0.22 μ after 1 s, so the bound is μ itself (was 2 μ), 4.5× margin.
+    assert np.max(np.abs(s[t > 1.0])) < mu
 
 
 # --- the impedance outer loop -----------------------------------------------------------------
@@ -398,10 +407,14 @@ def test_impedance_with_zero_interaction_leaves_the_reference_exactly(kind):
 def test_fixed_impedance_under_constant_torque_settles_at_the_static_deflection():
     rng = np.random.default_rng(2)
     M, C, K = _spd(rng, 3, 0.5, 2.0), _spd(rng, 3, 20.0, 40.0), _spd(rng, 3, 50.0, 200.0)
-    assert np.max(np.abs(K - np.diag(np.diag(K)))) > 1.0  # a full, non-diagonal K_d
+    # a full, non-diagonal K_d (largest off-diagonal measured 17.8 N·m/rad; 1 is clearly ≠ 0)
+    assert np.max(np.abs(K - np.diag(np.diag(K)))) > 1.0
     tau_e = np.array([5.0, -3.0, 2.0])
     ctrl, seen, given, xi = _run_impedance(FixedImpedance(M, C, K), lambda t: tau_e, 10000)
     static = np.linalg.solve(K, tau_e)
+    # Slowest mode decays at 3.28 /s: after 10 s the transient is e^(−32.8) ≈ 6e-15 relative;
+    # measured 6.8e-14 (position) and 9.8e-15 rad/s (velocity) of rounding; 1e-9 leaves room
+    # for another BLAS while any unsettled or wrong deflection would be ≥ 1e-6.
     np.testing.assert_allclose(xi[-1, :3], static, rtol=1e-9)
     np.testing.assert_allclose(xi[-1, 3:], 0.0, atol=1e-9)
     # θ_r − θ_d seen by the inner controller is that same deflection.
@@ -436,8 +449,9 @@ def test_impedance_integrator_against_solve_ivp_on_a_time_varying_impedance():
         reference_state = exact.sol(t).T
         errors[dt] = np.max(np.abs(xi[:, :6] - reference_state))
         scale = np.max(np.abs(reference_state))
-        assert errors[dt] < 1e-4 * scale
-    # Exponential midpoint: second order.
+        assert errors[dt] < 1e-4 * scale  # measured 4.2e-5 (2 ms) and 1.0e-5 (1 ms) of scale
+    # Exponential midpoint: second order, ratio 4 for halved dt (measured 4.0000); first order
+    # would give 2, third 8.
     assert 3.0 < errors[2e-3] / errors[1e-3] < 5.0
 
 
@@ -447,6 +461,8 @@ def test_tabulated_and_callable_impedance_agree():
 
     _, _, _, tabulated = _run_impedance(TabulatedImpedance.sample(_varying, 1.1, 1e-3), tau_e, 500)
     _, _, _, direct = _run_impedance(_varying, tau_e, 500)
+    # Same samples on the same grid: measured bit-identical here; rtol 1e-12 (≈ 5e3 ulp) and
+    # atol 1e-14 (values of order 1) only allow another BLAS's batched solve to round otherwise.
     np.testing.assert_allclose(tabulated, direct, rtol=1e-12, atol=1e-14)
 
 
@@ -454,9 +470,18 @@ def test_tabulated_impedance_lookup_is_periodic():
     table = TabulatedImpedance.sample(_varying, 1.1, 1e-3)
     for t in (0.0, 0.3, 0.5005, 1.0):
         for got, want in zip(table(t + 2 * 1.1), _varying(round(t / 1e-3) * 1e-3), strict=True):
+            # the stored sample itself (measured equal); 1e-12 allows for rounding of t + 2.2
             np.testing.assert_allclose(got, want, rtol=1e-12)
+    # The cycle mean of each matrix, known in closed form: the sine and cosine factors of
+    # _varying average to zero over the 1100 equally spaced samples of a whole period.
+    base = np.array([[1.0, 0.2, 0.0], [0.2, 0.8, 0.1], [0.0, 0.1, 0.3]])
     mean = table.cycle_mean()
-    np.testing.assert_allclose(mean.K_d, table.Kd.mean(axis=0))
+    # atol: a mean of 1100 terms of order 1e2, ~1e3 ulp of 1e2 ≈ 1e-11; measured 7.8e-14
+    np.testing.assert_allclose(mean.M_d, base, rtol=0, atol=1e-11)
+    np.testing.assert_allclose(mean.C_d, 4.0 * base + np.diag([1.0, 0.5, 0.2]), rtol=0, atol=1e-11)
+    np.testing.assert_allclose(
+        mean.K_d, [[60.0, 10.0, 0.0], [10.0, 50.0, 5.0], [0.0, 5.0, 20.0]], rtol=0, atol=1e-11
+    )
 
 
 def test_impedance_inputs_are_checked():
@@ -493,16 +518,20 @@ def test_default_gains_follow_the_stated_rule(leg):
     inertia = np.mean(1.0 / np.array(diag), axis=0)
     rule = ASMCGains.from_bandwidth(omega_c, inertia)
     default = ASMCGains()
+    # rtol 1e-3 (here and below): the defaults are the rule's values rounded to five
+    # significant figures, from exopin.scales' own sampling of the cycle; measured ≤ 7.4e-5
+    # relative. A wrong rule or inertia is off by far more than 0.1 %.
     np.testing.assert_allclose(default.Gamma, rule.Gamma, rtol=1e-3)
     np.testing.assert_allclose(
         [default.lambda1, default.lambda2], [rule.lambda1, rule.lambda2], rtol=1e-3
     )
-    assert default.p_effective == pytest.approx(1 / 3)
+    assert default.p_effective == pytest.approx(1 / 3)  # q/p of odd integers; measured exact
     assert CTCGains() == CTCGains.from_bandwidth(omega_c)
     assert SMCGains() == SMCGains.from_bandwidth(omega_c)
     accel = np.array(UNCERTAINTY_BOUND) * OMEGA / inertia
     rule = ASTSMGains.from_bandwidth(omega_c, accel)
     for name in ("alpha0", "alpha_min", "epsilon"):
+        # the same five-figure rounding as above: measured ≤ 2.5e-5 relative
         np.testing.assert_allclose(getattr(ASTSMGains(), name), getattr(rule, name), rtol=1e-3)
 
 

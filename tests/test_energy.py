@@ -75,13 +75,16 @@ def test_energy_balance_closes_for_a_constant_impedance():
     e = impedance_energy(t, T, xi, xid, tau, stack[0], stack[1], stack[2], F)
     scale = np.max(np.abs(e.input))
     print(f"max |P_k| = {np.max(np.abs(e.produced)):.2e} J (input per tick up to {scale:.2e} J)")
+    # rounding only: measured 1.6e-16 J against inputs up to 4.4e-3 J per tick and a storage
+    # of 0.34 J (ulp 6e-17); 1e-11 J leaves 1e5× and is still far below a varying triple's
+    # ~1e-3 J per tick (next test)
     assert np.max(np.abs(e.produced)) < 1e-11 * max(scale, 1.0)
-    assert e.residual < 1e-12
-    assert np.all(e.dissipation >= -1e-15)
+    assert e.residual < 1e-12  # measured 0
+    assert np.all(e.dissipation >= -1e-15)  # rounding slack at 0; smallest measured 2e-7 J
     # The storage is what it says: ½ξ̇ᵀM_dξ̇ + ½ξᵀK_dξ, at one tick by hand.
     k = 1234
     h = 0.5 * xid[k] @ imp.M_d @ xid[k] + 0.5 * xi[k] @ imp.K_d @ xi[k]
-    assert e.storage[k] == pytest.approx(h, rel=1e-14)
+    assert e.storage[k] == pytest.approx(h, rel=1e-14)  # the same quadratic form: measured equal
 
 
 def test_a_varying_impedance_produces_energy_and_the_analysis_finds_it():
@@ -104,8 +107,11 @@ def test_a_varying_impedance_produces_energy_and_the_analysis_finds_it():
         )[:-1]
     )
     print(f"Σ P = {e.produced.sum():.4e} J, first-order prediction {predicted.sum():.4e} J")
-    assert e.total_produced() > 0.0
+    assert e.total_produced() > 0.0  # measured 2.86 J
+    # first order in the table step: measured 1.0 % off (1.459 J against 1.444 J); 5 % leaves
+    # 5× while a missing ΔM_d or ΔK_d term changes the sum by ~50 %
     assert e.produced.sum() == pytest.approx(predicted.sum(), rel=0.05)
+    # a regrouping of the same terms: measured equal; 1e-12 for summation order
     assert e.produced_by_phase(10).sum() == pytest.approx(e.total_produced(), rel=1e-12)
 
 
@@ -118,6 +124,8 @@ def test_the_tank_keeps_the_loop_passive():
         tank = EnergyTank(initial=initial, minimum=0.01, maximum=maximum)
         c = ImpedanceController(Zero(2), imp, tank=tank)
         xi, xid, level, diss = _drive(c, tau)
+        # 1e-12 J: rounding slack at the bound (here and below); measured ≥ 9e-4 J above T_min,
+        # at T_max exactly, and produced 4.7 J below initial + dissipated
         assert np.all(level >= 0.01 - 1e-12)
         held = c.held_ticks
         print(f"tank {initial} J: held {held} ticks, produced {c.produced_energy:.4f} J")
@@ -152,6 +160,8 @@ def test_the_tank_invariant_tick_by_tick():
         values.append(H + c.tank_energy - c.dissipated - e_in)
     values = np.array(values)
     assert c.held_ticks > 0
+    # terms of order 1.7 J summed over 2000 ticks: measured 8.3e-15 J of drift; 1e-12 J is
+    # 120× that and ≪ one tick's energy exchange (~1e-3 J: 1.7 J over 2000 ticks)
     assert np.max(np.abs(values - values[0])) < 1e-12
 
 
@@ -174,10 +184,12 @@ def test_a_budget_tank_caps_the_produced_energy():
         produced[label] = c.produced_energy
         if label == "budget":
             assert c.held_ticks > 0
+            # rounding slack at T_min (measured 5.3e-6 J above it)
             assert np.all(level >= 0.01 - 1e-15)
             net = c.produced_energy - c.released_energy
+            # bookkeeping identity: measured 8e-16 J off; 1e-12 J of summation slack
             assert net == pytest.approx(0.11 - level[-1], abs=1e-12)
-            assert net <= 0.1 + 1e-12
+            assert net <= 0.1 + 1e-12  # the budget T(0) − T_min (measured 0.0997 J)
     assert produced["budget"] < produced["unlimited"]
 
 

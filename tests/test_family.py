@@ -39,7 +39,9 @@ def run_member(member, out):
 
 
 @pytest.mark.parametrize("name", sorted(FAMILY))
-def test_every_controller_tracks_without_stop_saturation_or_bang_bang(name, tmp_path):
+def test_every_controller_runs_without_stop_saturation_or_bang_bang_and_imp_asmc_within_1deg(
+    name, tmp_path
+):
     metrics, stderr = run_member(FAMILY[name], tmp_path / "out")
     assert "stop:" not in stderr, stderr
     assert len(metrics["controllers"]) == 7
@@ -89,5 +91,7 @@ def test_the_family_spans_sizes_and_sign_conventions():
         robot = build_robot(member.load_config())
         mass[name] = sum(robot.link_masses().values())
         signs += [r.sign for r in identify_joints(robot)]
+    # measured 5.74 kg, 20.86 kg and 21.6 kg: a child's leg under half an adult's (0.28×)
     assert mass["child"] < 0.5 * mass["adult"] < mass["adult"] < mass["large_adult"]
+    # measured 7 of the 27 joints against the clinical direction
     assert signs.count(-1) >= 4 and np.isin(signs, (-1, 1)).all()

@@ -55,8 +55,11 @@ def test_corrected_lyapunov_rate_matches_finite_differences_of_v(varying):
     corrected = lyapunov_rate(x[:, :n], x[:, n:], s, alpha, "corrected")
     printed = lyapunov_rate(x[:, :n], x[:, n:], s, alpha, "paper")
     scale = np.abs(fd).max()
+    # central difference at h = 1e-4 on an ODE solved to 1e-12: measured 2.7e-7 of the scale
+    # (the O(h²) truncation); 1e-6 leaves 3.7×
     assert np.abs(corrected - fd).max() < 1e-6 * scale
-    # the printed eq 37 is not the derivative of V (METHOD §5)
+    # the printed eq 37 is not the derivative of V (METHOD §5): measured 0.21 of the scale,
+    # 1e-2 is 21× below that and 1e4× above the corrected formula's error
     assert np.abs(printed - fd).max() > 1e-2 * scale
 
 
@@ -75,6 +78,9 @@ def test_constant_inertia_reduces_to_kronander_billard(varying):
         kb_mu = s.Kd + alpha * s.Cd - alpha**2 * s.Md
         for conditions in ("corrected", "paper"):
             mats = condition_matrices(s, alpha, conditions)
+            # the Ṁ_d terms vanish to rounding: measured 0 for (32') (entries ≤ 10) and
+            # 2.3e-13 for (33') (entries up to 2e3, ulp 4.5e-13) and 0 for (μ); the atols
+            # leave ~1e3× on the entry sizes and are far below any Ṁ_d term left in
             np.testing.assert_allclose(mats["32"], kb32, atol=1e-12)
             np.testing.assert_allclose(mats["33"], kb33, atol=1e-9)
         np.testing.assert_allclose(condition_matrices(s, alpha)["mu"], kb_mu, atol=1e-9)
@@ -86,6 +92,8 @@ def test_condition_matrices_follow_the_printed_and_corrected_formulas(varying):
     a = 2.7
     corr = condition_matrices(s, a, "corrected")
     paper = condition_matrices(s, a, "paper")
+    # the formulas of METHOD §5 as printed, term for term (the corrected ones are derived
+    # independently in the finite-difference test above); default rtol 1e-7, measured ≤ 6.8e-15
     np.testing.assert_allclose(corr["32"], 0.5 * s.dMd + a * s.Md - s.Cd)
     np.testing.assert_allclose(corr["33"], s.dKd + a * s.dCd - a * s.ddMd - 2 * a * s.Kd)
     np.testing.assert_allclose(corr["mu"], s.Kd + a * s.Cd - a**2 * s.Md - a * s.dMd)
@@ -117,4 +125,5 @@ def test_alpha_bracket_reproduces_the_closed_forms_of_method_5():
     mu_ok = [np.all(k + a * c - a**2 * m - a * dm > 0) for a in (lo, hi)]
     assert all(mu_ok)
     step = alphas[1] - alphas[0]
+    # the bracket is found on the α grid: exact to one grid step
     assert abs(lo - lo_33) <= step and abs(hi - hi_32) <= step

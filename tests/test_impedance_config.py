@@ -45,6 +45,8 @@ def test_the_documented_schema_parses(tmp_path):
     assert t.weights == {"M_d": 2.0, "C_d": 2.0, "K_d": 2.0}
     assert t.bounds["K_d"] == (10.0, 900.0)
     k = t.K_d([0.25, 0.85])
+    # φ = 0.85 is half-way from 0.7 (90) to 1.0 (300) on the piecewise-linear schedule;
+    # approx's default rel 1e-6 allows for the rounding of (0.85 − 0.7)/0.3
     assert k[0, 2, 2] == 300.0 and k[1, 2, 2] == pytest.approx(90 + (300 - 90) * 0.5)
     assert t.C_d([0.9])[0, 2, 2] == 22.0
     default = ImpedanceTargets.default(JOINTS)

@@ -37,19 +37,24 @@ def demanding():
 
 def test_solved_problem_satisfies_its_lmis_on_the_design_grid(demanding):
     problem, sol = demanding
+    # no grid LMI violated by more than 1e-6 relative: 100× Clarabel's feasibility tolerance
     assert sol.feasible and sol.is_optimal(1e-6)
     s = sol.profile.evaluate_phase(problem.phase, problem.period)
     margins = condition_margins(s, 14.0, "corrected")
     f = problem.design_factor
+    # (32') and (33') are active at the optimum (measured 4.9e-8 and 4.3e-7 above the margin,
+    # μ 7.5× above): (1 − 1e-6) is the solver-accuracy slack of a constraint met with equality
     assert margins["32"].min() >= f * problem.margins.eps_32 * (1 - 1e-6)
     assert margins["33"].min() >= f * problem.margins.eps_33 * (1 - 1e-6)
     assert margins["mu"].min() >= f * problem.margins.mu_min * (1 - 1e-6)
     # cvxpy's own residuals of every constraint agree
     for con in problem.problem.constraints:
+        # relative 1e-6, the same slack as above; measured 0
         assert np.max(con.residual) <= 1e-6 * max(1.0, np.abs(con.args[0].value).max())
     # and the target itself violates (33'), so the design had to move
     t = problem.target_profile().evaluate_phase(problem.phase, problem.period)
-    assert condition_margins(t, 14.0)["33"].min() < 0.0
+    assert condition_margins(t, 14.0)["33"].min() < 0.0  # measured −614: violated
+    # objective measured 5.3e-5, 50× above 1e-6, which is above the solver's ~1e-8 zero
     assert sol.objective > 1e-6
 
 
@@ -60,6 +65,9 @@ def test_bounds_and_tolerance_band_hold_at_every_phase(demanding):
         x = getattr(sol.profile, name)(phase)
         lo, hi = problem.targets.bounds[name]
         eig = np.linalg.eigvalsh(x)
+        # 1e-6 (absolute, and relative to the fit below): the solver-accuracy slack of a
+        # constraint met with equality. Here none is active: measured ≥ 0.55 from the bounds
+        # and ≥ 0.05 of the scale inside the band, so any violation is real.
         assert eig.min() >= lo - 1e-6 and eig.max() <= hi + 1e-6
         tol = problem.targets.tolerance[name]
         fit = problem.target_profile().__getattribute__(name)(phase)
@@ -79,14 +87,21 @@ def test_problem_is_dpp_and_vectorised():
 
 
 def test_diagonal_restriction_gives_the_same_optimum_as_full_matrices():
-    # exact by the sign-flip symmetry of the problem (design.py docstring)
+    # exact by the sign-flip symmetry of the problem (design.py docstring). At α = 6 the target
+    # violates the conditions, so the optimum is not the target itself (at the former α = 12
+    # the target was feasible, objective 2.6e-14, and both sides returned it unchanged).
     targets = ImpedanceTargets.default(JOINTS[1:], schedule=sharp_knee((0.85, 0.95)))
     kw = dict(grid=40, n_basis=10)
-    diag = solve_design(build_design_problem(targets, 1.1, structure="diagonal", **kw), 12.0)
-    full = solve_design(build_design_problem(targets, 1.1, structure="full", **kw), 12.0)
+    diag = solve_design(build_design_problem(targets, 1.1, structure="diagonal", **kw), 6.0)
+    full = solve_design(build_design_problem(targets, 1.1, structure="full", **kw), 6.0)
     assert diag.feasible and full.feasible
+    assert diag.objective > 1e-6  # measured 4.5e-3: the design had to move
+    # two Clarabel solves of problems with one optimum: measured 3.8e-16 relative; 1e-5 is
+    # the slack for solver accuracy (~1e-8) on another machine
     assert abs(diag.objective - full.objective) <= 1e-5 * max(diag.objective, 1e-8)
     k_full = full.profile.K_d.coefficients
+    # coefficients of order 400 N·m/rad: measured 1.1e-13 apart; 1e-3 (2.5e-6 relative) is
+    # still far below the 50 % band the design may move in
     np.testing.assert_allclose(k_full, diag.profile.K_d.coefficients, atol=1e-3)
 
 
@@ -101,6 +116,8 @@ def test_coupled_target_gives_a_certified_coupled_design():
     )
     design = design_impedance(targets, 1.1, grid=40, n_basis=10, alpha=8.0)
     assert design.structure == "full" and design.certified
+    # the target's coupling is 60 → 30 N·m/rad; measured ≥ 28 in the design, so 10 says the
+    # coupling was kept, not merely nonzero
     assert abs(design.profile.K_d.coefficients[:, 0, 1]).min() > 10.0
 
 
@@ -111,6 +128,8 @@ def test_auto_alpha_lies_inside_the_search_range_and_is_certified(demanding):
     feasible = [a for a, status, _ in design.trials if status in (cp.OPTIMAL, "optimal_inaccurate")]
     assert min(feasible) <= design.alpha <= max(feasible)
     best = min(obj for _, status, obj in design.trials if status == cp.OPTIMAL)
+    # the best trial is the design (measured equal); 1e-4 relative / 1e-7 absolute allow a
+    # final re-solve at that α to differ within the solver's accuracy
     assert design.objective <= best * (1 + 1e-4) + 1e-7
 
 
@@ -121,6 +140,7 @@ def test_infeasible_target_names_the_binding_condition_and_phase():
         design_impedance(targets, 1.1, grid=100, alpha=4.0)
     exc = info.value
     assert exc.condition == "(33')" and exc.joint == "knee_flexion"
+    # the rise is at φ = 0.88 to 0.92, ± the spline's spread (measured φ = 0.88)
     assert 0.8 <= exc.phase <= 0.95
     message = str(exc)
     for words in ("(33')", "knee_flexion", "φ = ", "swing", "To relax", "--alpha auto"):

@@ -9,6 +9,7 @@ def test_corrected_acceptance_implies_floquet_stability_on_random_profiles():
     counts = [result[k]["count"] for k in ("both", "paper_only", "corrected_only", "neither")]
     assert sum(counts) == 60
     assert result["both"]["unstable"] == 0 and result["corrected_only"]["unstable"] == 0
+    # and the draws are not all easy: some profile fails both conditions
     assert result["neither"]["count"] > 0
 
 

@@ -44,6 +44,7 @@ def test_fixed_alpha_and_paper_conditions(script, tmp_path, capsys):
     assert script.main(args) == 0
     with np.load(out) as data:
         assert float(data["alpha"]) == 9.0 and str(data["conditions"]) == "paper"
+        # a positive margin is the condition met (the sign is the verdict)
         assert float(data["paper_margin_32"]) > 0 and float(data["margin_32"]) > 0
     assert "paper (32)" in capsys.readouterr().out
 

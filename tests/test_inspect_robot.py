@@ -34,15 +34,17 @@ def test_report_numbers():
     # (I_yy + m c², the parallel-axis value) and the hip's exceeds it
     shank = robot.model.inertias[2]
     about_knee = shank.inertia[1, 1] + shank.mass * shank.lever[2] ** 2
+    # 1e-9 kg·m² (and N·m below): rounding slack at equality; measured 0.159 against 0.277, and
+    # the hip's 0.72
     assert knee.inertia[2] <= about_knee + 1e-9 and hip.inertia[0] > about_knee
     assert knee.inertia[0] <= knee.inertia[1] <= knee.inertia[2]
     # the gravity torque of the knee is at most m g c (shank horizontal)
-    assert knee.gravity_peak <= shank.mass * 9.81 * abs(shank.lever[2]) + 1e-9
+    assert knee.gravity_peak <= shank.mass * 9.81 * abs(shank.lever[2]) + 1e-9  # 8.8 ≤ 11.1
     assert hip.effort_limit == 120.0 and knee.effort_limit == 80.0
-    assert 0.0 < hip.demand_fraction < 1.0
+    assert 0.0 < hip.demand_fraction < 1.0  # within the drive (measured 0.40)
     # the gravity at neutral is zero (the leg hangs straight down)
     g0 = pin.computeGeneralizedGravity(robot.model, robot.model.createData(), robot.neutral())
-    np.testing.assert_allclose(g0, 0.0, atol=1e-9)
+    np.testing.assert_allclose(g0, 0.0, atol=1e-9)  # measured exactly 0; rounding slack
 
 
 def test_write_config_then_simulate(tmp_path):

@@ -34,7 +34,7 @@ MODELS = {
 
 
 @pytest.mark.parametrize(("model", "n"), MODELS.items())
-def test_every_controller_tracks_on_every_shipped_model(model, n):
+def test_every_controller_tracks_within_4deg_steady_rms_on_every_shipped_model(model, n):
     config = load_config(ROOT / model, {"scenario.duration": 2.4})
     robot = build_robot(config)
     assert robot.n == n
@@ -49,8 +49,11 @@ def test_every_controller_tracks_on_every_shipped_model(model, n):
         )
         m = compute_metrics(log)
         assert log.q.shape == (len(world.t), n)
-        # bounded tracking: the run completes and the error stays within a few degrees
-        assert max(m["rms_error_steady_deg"]) < 15.0, (model, name, m["rms_error_steady_deg"])
+        # The steady RMS error (after the start) is below the largest initial offset the runs
+        # start from (4°, the knee's; 2° to 3° elsewhere): the loop reduced the error, it did
+        # not merely stay bounded (the bound was 15°). Measured at most 2.05° (CTC, knee of
+        # the 2-DOF sagittal leg); 1.95× margin.
+        assert max(m["rms_error_steady_deg"]) < 4.0, (model, name, m["rms_error_steady_deg"])
         assert all(np.isfinite(m["chattering"]))
 
 
@@ -65,6 +68,9 @@ def test_human_left_leg_signs_are_clinical():
         return data.oMf[foot].translation.copy()
 
     rest = where([0, 0, 0])
+    # 0.3 rad about the hip swings a foot ~0.87 m below it by 0.26 m (measured), about the knee
+    # by 0.13 m: the thresholds take most of that in the right direction; a wrong sign moves
+    # the foot the other way
     assert where([0.3, 0, 0])[0] > rest[0] + 0.2  # hip flexion: forward
     assert where([0, 0.3, 0])[1] > rest[1] + 0.2  # left hip abduction: to the left (+y)
     assert where([0, 0, 0.3])[0] < rest[0] - 0.1  # knee flexion: backward
@@ -79,6 +85,7 @@ def test_passive_ankle_is_in_the_plant_only():
     assert robot.n == 3 and robot.plant.nq == 4
     assert list(robot.passive_index) == [3]
     # the controllers' model carries the foot's mass locked to the shank
+    # the URDF's link masses (approx's default rel 1e-6 for the summation; measured exact)
     assert sum(robot.link_masses().values()) == pytest.approx(0.5 + 8.78 + 11.58 + 1.2)
 
 
@@ -99,7 +106,8 @@ def test_passive_spring_conserves_energy_and_holds_the_foot():
     e0 = plant.energy()
     for _ in range(4000):  # 2 s, unactuated, undamped: kinetic + gravity + spring is conserved
         plant.step(np.zeros(3))
-    assert abs(plant.energy() - e0) / abs(e0) < 1e-6
+    # RK4 at 0.5 ms: measured 5.0e-9 relative after 2 s; 1e-7 (was 1e-6) leaves 20×
+    assert abs(plant.energy() - e0) / abs(e0) < 1e-7
     # with damping and the leg held still, the foot settles where the spring balances gravity
     held = Plant(
         robot.plant,
@@ -114,8 +122,10 @@ def test_passive_spring_conserves_energy_and_holds_the_foot():
         held.step(g_full(held.q)[:3])  # the actuators hold the leg against gravity
     ankle = held.q[3]
     # static balance at the ankle: spring torque −k θ equals the foot's gravity torque G_ankle(θ)
-    assert -60.0 * ankle == pytest.approx(g_full(held.q)[3], abs=1e-3)
-    assert abs(np.degrees(ankle)) < 1.0
+    # (0.58 N·m here); after 3 s of damping the residual is measured 3.1e-7 N·m, so 1e-5 N·m
+    # (was 1e-3) leaves 30×
+    assert -60.0 * ankle == pytest.approx(g_full(held.q)[3], abs=1e-5)
+    assert abs(np.degrees(ankle)) < 1.0  # a stiff spring holds the light foot: measured 0.56°
 
 
 def test_zero_effort_limit_is_refused_unless_configured():
@@ -128,7 +138,9 @@ def test_zero_effort_limit_is_refused_unless_configured():
 
 
 @pytest.mark.parametrize("anti_windup", [False, True])
-def test_asmc_anti_windup_keeps_the_4dof_leg_out_of_saturation(tmp_path, anti_windup):
+def test_asmc_anti_windup_keeps_the_4dof_leg_under_10pct_saturation_and_1deg_error(
+    tmp_path, anti_windup
+):
     """With the untuned rule gains (configs/rule_gains.toml) IMP-ASMC winds up on the 4-DOF leg:
     its hip sits at the 150 N·m limit and its error grows; with anti-windup it tracks."""
     text = (ROOT / "configs" / "exo_leg_4dof_ankle.toml").read_text()
@@ -151,8 +163,10 @@ def test_asmc_anti_windup_keeps_the_4dof_leg_out_of_saturation(tmp_path, anti_wi
     hip = robot.joint_names.index("hip_flexion")
     saturated, error = metrics["saturation_fraction"][hip], metrics["rms_error_steady_deg"][hip]
     if anti_windup:
+        # measured 2.4 % saturated and 0.23° steady RMS: 4× and 4× margins
         assert saturated < 0.1 and error < 1.0, (saturated, error)
     else:
         # winds up: at the limit until the supervisor stops it (0.2 s at the limit within its
-        # 0.5 s window, about 13 % of the 1.5 s run), and far off the reference
+        # 0.5 s window, about 13 % of the 1.5 s run), and far off the reference (measured
+        # 13.3 % and 11.0°)
         assert saturated > 0.1 and error > 1.0, (saturated, error)

@@ -28,6 +28,8 @@ def test_fal_is_continuous_at_the_edge_of_its_linear_region(sigma, h):
         at = fal(sign * h, sigma, h)
         outside = fal(sign * h * (1 + eps), sigma, h)
         target = sign * h**sigma
+        # The ±1e-9 steps move a continuous fal by ≤ 1e-9 relative (measured 1.0e-9); either
+        # broken version is off by a factor h^(2σ−1) or σ², i.e. O(1).
         np.testing.assert_allclose([inside, at, outside], target, rtol=1e-8)
 
 
@@ -37,6 +39,7 @@ def test_fal_equals_its_two_branches(sigma):
     x = np.random.default_rng(0).uniform(-0.2, 0.2, 1000)
     inside = np.abs(x) <= h
     expected = np.where(inside, x / h ** (1 - sigma), np.abs(x) ** sigma * np.sign(x))
+    # the same two formulas evaluated in another order: measured ≤ 2.2e-16, ~500 ulp of slack
     np.testing.assert_allclose(fal(x, sigma, h), expected, rtol=1e-13, atol=0)
     assert inside.any() and (~inside).any()
     assert fal(0.0, sigma, h) == 0.0
@@ -91,18 +94,22 @@ def test_observer_converges_on_a_double_integrator_with_known_disturbance():
     omega0 = 100.0
     t, (e1, e2, e3), psi_dot_max = _run(omega0)
     late = t > 1.0
+    # Twice the linear lag bounds (see above); measured 0.48, 0.50 and 0.46 of these bounds.
+    # The 1e-9 rad is rounding slack next to the e1 bound of 9e-5 rad.
     assert np.all(np.abs(e1[late]) <= 2 * psi_dot_max / omega0**3 + 1e-9)
     assert np.all(np.abs(e2[late]) <= 2 * 3 * psi_dot_max / omega0**2)
     assert np.all(np.abs(e3[late]) <= 2 * 3 * psi_dot_max / omega0)
     # ... and it did have something to converge from: ẑ2(0) = 0 while ẏ(0) = 3.5 rad/s.
-    assert abs(e2[0, 0]) > 3.0
+    assert abs(e2[0, 0]) > 3.0  # measured 3.5 exactly
 
 
 def test_observer_converges_from_outside_the_linear_region():
     # A 0.3 rad initial error is 30 h: fal's sub-linear branch is active at first.
     t, (e1, e2, _), _ = _run(100.0, offset=0.3, duration=4.0)
-    assert abs(e1[0, 0]) > 0.29
+    assert abs(e1[0, 0]) > 0.29  # the 0.3 rad offset (measured 0.3), minus nothing
     late = t > 3.0
+    # Back at the linear lag (ψ̇ ≤ 62 here): ψ̇/ω0³ ≈ 6e-5 rad and 3ψ̇/ω0² ≈ 0.019 rad/s;
+    # measured 6.8e-5 and 0.0191, so these bounds leave no room for a slower nonlinear tail.
     assert np.max(np.abs(e1[late])) < 1e-4
     assert np.max(np.abs(e2[late])) < 0.02
 
@@ -116,7 +123,8 @@ def test_observer_error_shrinks_as_the_bandwidth_grows():
         peaks.append([np.max(np.abs(e[late])) for e in errors])
     peaks = np.array(peaks)  # (bandwidth, state)
     assert np.all(np.diff(peaks, axis=0) < 0)
-    # Doubling ω0 divides the velocity error by about 4 (e2 ∝ 1/ω0²).
+    # Doubling ω0 divides the velocity error by about 4 (e2 ∝ 1/ω0²): measured 4.05 and 4.32;
+    # ∝ 1/ω0 would give 2, ∝ 1/ω0³ 8.
     ratio = peaks[:-1, 1] / peaks[1:, 1]
     assert np.all((ratio > 3.0) & (ratio < 5.0))
 
@@ -133,6 +141,8 @@ def test_forward_euler_poles_are_one_minus_omega0_dt_in_the_linear_region():
         obs.update(np.zeros(1), np.zeros(1))
         columns.append(np.array([obs.z1[0], obs.z2[0], obs.z3[0]]) / 1e-4)
     coefficients = np.poly(np.array(columns).T)
+    # The update is linear, so probing with 1e-4 is exact up to rounding amplified by 1e4
+    # (~1e-12); measured 6.2e-15 on coefficients of order 1. A pole off by 1 % moves them ≥ 1e-3.
     np.testing.assert_allclose(coefficients, np.poly([1 - omega0 * dt] * 3), atol=1e-10)
 
 
@@ -156,8 +166,11 @@ def test_nominal_b0_against_pinocchio_inverse_inertia():
     for q in (pin.neutral(model), np.array([0.2, 0.6, 1.1])):
         minv = pin.computeMinverse(model, data, q)
         minv = np.triu(minv) + np.triu(minv, 1).T
+        # one Pinocchio call each side: measured 2.4e-15 relative; 1e-10 for another BLAS
         np.testing.assert_allclose(nominal_b0(model, q), np.diag(minv), rtol=1e-10)
         inertia = pin.crba(model, data, q)
+        # default rtol 1e-7: measured identical (1/M_jj either way)
         np.testing.assert_allclose(nominal_b0(model, q, coupled=False), 1 / np.diag(inertia))
-    # The shank's coupling makes the knee's true input gain much larger than 1/M_33.
+    # The shank's coupling makes the knee's true input gain much larger than 1/M_33 (measured
+    # 4.78×; 4 is the claim "much larger").
     assert nominal_b0(model)[2] > 4 * nominal_b0(model, coupled=False)[2]

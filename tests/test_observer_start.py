@@ -129,6 +129,7 @@ def test_start_transient_decays_as_the_linear_eso_predicts(parts):
     # a factor 25 for fal's slower start outside |ε| ≤ h at larger offsets.
     after = k >= round(10.0 / OMEGA0 / DT)
     assert np.abs(delta[after]).max() < 0.05
+    # the closed form's own 0.20 % (above), to the two digits quoted: measured 0.2007 %
     assert np.abs(expected[after]).max() == pytest.approx(0.0020, abs=1e-4)
 
 
@@ -142,6 +143,7 @@ def test_estimate_started_away_converges_in_closed_loop(parts):
     for offset in (-2.0, 1.0, 5.0):
         log = _run(parts, {"observer.initial_velocity_offset": offset})
         error = np.abs(log.z2 - log.qd)
+        # ẑ2(0) − θ̇(0) is the offset itself: one addition, measured ≤ 2.2e-16 off; slack only
         assert np.allclose(error[0], abs(offset), rtol=1e-12)
         late = error[round(10.0 / OMEGA0 / DT) :].max(axis=0)
         # measured: at most floor + 1.7 % of |e0| (knee), against 5 %

@@ -54,6 +54,7 @@ class ScalarOnly(Sinusoids):
 def test_intent_default_lag_and_amplitude():
     base = Sinusoids()
     intent = PatientIntent(base)
+    # default rel 1e-6 of pytest.approx: the same product, measured exact
     assert intent.lag_s == pytest.approx(DEFAULT_LAG_FRACTION * PERIOD)
     t = np.linspace(0.0, 3 * PERIOD, 33001)
     q_d = base.evaluate(t)[0]
@@ -61,13 +62,18 @@ def test_intent_default_lag_and_amplitude():
     one = t < PERIOD
     # Amplitude (peak to peak) ratio per joint.
     ratio = np.ptp(q_h[one], axis=0) / np.ptp(q_d[one], axis=0)
+    # A peak sampled on the 0.1 ms grid is low by at most (ω·dt/2)²/2 ≈ 4e-9 relative; measured
+    # 1.2e-16 (the lag is 440 grid steps). Another scale is ≥ 1e-2 away.
     np.testing.assert_allclose(ratio, DEFAULT_AMPLITUDE_SCALE, rtol=1e-6)
-    # The cycle mean is kept.
+    # The cycle mean is kept: means over the same 11000 samples of one period, measured 2e-15
+    # apart on means of 0.05 to 0.6 rad; 1e-6 rad is far above rounding and far below a shift
+    # of the mean by any scale factor (≥ 1e-3 rad).
     np.testing.assert_allclose(q_h[one].mean(axis=0), q_d[one].mean(axis=0), atol=1e-6)
     # The peak is shifted by the lag (grid step 0.1 ms).
     window = (t > PERIOD) & (t < 2 * PERIOD)
     shift = t[window][np.argmax(q_h[window], axis=0)] - t[window][np.argmax(q_d[window], axis=0)]
     shift = np.mod(shift, PERIOD)
+    # each argmax is exact to one grid step (1e-4 s), so the difference to two; measured 2e-16
     np.testing.assert_allclose(shift, intent.lag_s, atol=2e-4)
 
 
@@ -77,6 +83,9 @@ def test_intent_derivatives_are_consistent():
     q_plus, qd_plus, _ = intent.evaluate(t + h)
     q_minus, qd_minus, _ = intent.evaluate(t - h)
     _, qd, qdd = intent.evaluate(t)
+    # Central differences at h = 1e-6: truncation h²/6·|θ⃛| ≈ 1e-11, rounding ε|θ|/h ≈ 1e-10;
+    # measured ≤ 5.2e-11 rad/s (θ̇ ~ 0.9) and ≤ 3.2e-10 rad/s² (θ̈ ~ 12). The bounds (≈ 1e-7 and
+    # ≈ 1e-5 with the rtol terms) still catch a wrong derivative factor, which is O(1).
     np.testing.assert_allclose((q_plus - q_minus) / (2 * h), qd, rtol=1e-7, atol=1e-9)
     np.testing.assert_allclose((qd_plus - qd_minus) / (2 * h), qdd, rtol=1e-6, atol=1e-7)
 
@@ -90,6 +99,7 @@ def test_active_patient_torque_closed_form():
         q, qd = rng.normal(size=3), rng.normal(size=3)
         q_h, qd_h, _ = intent.evaluate(t)
         expected = K_h * (q_h - q) + B_h * (qd_h - qd)
+        # the same two products and a sum: measured identical; 1e-14 ≈ 50 ulp of slack
         np.testing.assert_allclose(patient.torque(t, q, qd), expected, rtol=1e-14)
 
 
@@ -113,6 +123,8 @@ def test_prepared_lookup_matches_direct_evaluation(base):
     for k in (0, 57, 199):
         q, qd = rng.normal(size=3), rng.normal(size=3)
         direct = patient.torque(grid[k], q, qd)
+        # a table of the same θ_h(t) values: measured identical; 1e-12 of torques of order 100
+        # N·m allows for the lookup's vectorised evaluation rounding otherwise
         np.testing.assert_allclose(patient.torque_at(k, q, qd), direct, rtol=1e-12, atol=1e-12)
         assert patient.torque_at(k, q, qd, out=out) is out
         np.testing.assert_allclose(out, direct, rtol=1e-12, atol=1e-12)
@@ -131,6 +143,7 @@ def test_spastic_patient_resists_fast_motion_only():
     patient = SpasticPatient(B_s=(2.0, 3.0, 5.0), threshold=1.0)
     np.testing.assert_array_equal(patient.torque(0.0, np.zeros(3), np.full(3, 0.9)), 0.0)
     qd = np.array([1.5, -2.0, 3.0])
+    # −B_s (θ̇ − sign(θ̇)·threshold) by hand; default rtol 1e-7, measured exact
     np.testing.assert_allclose(patient.torque(0.0, np.zeros(3), qd), [-1.0, 3.0, -10.0])
 
 

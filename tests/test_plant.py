@@ -32,7 +32,7 @@ def test_pendulum_acceleration_closed_form(pendulum):
     i_pivot = I_COM + M * L**2
     for theta, tau in ((0.3, 0.0), (1.2, 0.7), (-2.0, -1.5)):
         a = plant.acceleration(np.array([theta]), np.zeros(1), np.array([tau]))
-        # I θ̈ = τ − m g l sin θ
+        # I θ̈ = τ − m g l sin θ; rel: one ABA pass, a few ulp (measured ≤ 2.1e-16)
         assert a[0] == pytest.approx((tau - M * 9.81 * L * np.sin(theta)) / i_pivot, rel=1e-12)
 
 
@@ -51,7 +51,10 @@ def test_pendulum_large_amplitude_period(pendulum):
             crossings.append(plant.t - plant.dt * plant.q[0] / (plant.q[0] - prev))
         prev = plant.q[0]
     measured = crossings[3] - crossings[1]  # one full period between every other crossing
-    assert measured == pytest.approx(period, rel=1e-5)
+    # RK4 phase error ~ (ω dt)⁴ ≈ (4.4e-3)⁴ ≈ 4e-10, the crossing's interpolation is exact to
+    # O(dt² θ̈) with θ̈ = 0 there: measured 3.1e-10. rel 1e-8 (was 1e-5; 30× margin) fails a
+    # second-order integrator, whose error would be ~(ω dt)² ≈ 2e-5.
+    assert measured == pytest.approx(period, rel=1e-8)
 
 
 def test_energy_conserved_without_torque(leg):
@@ -64,7 +67,8 @@ def test_energy_conserved_without_torque(leg):
         energies.append(plant.energy())
     drift = np.max(np.abs(np.array(energies) - e0)) / abs(e0)
     print(f"relative energy drift over 10 s at 1 ms RK4: {drift:.2e}")
-    assert drift < 1e-6
+    # measured 5.0e-10 (RK4's truncation, not rounding); 1e-8 (was 1e-6) leaves 20×.
+    assert drift < 1e-8
     assert np.ptp(plant.q) > 0  # it actually moved
 
 
@@ -78,7 +82,9 @@ def test_energy_balance_with_torque(leg):
         v0 = plant.v.copy()
         plant.step(tau)
         work += tau @ (0.5 * (v0 + plant.v)) * plant.dt
-    assert plant.energy() - e0 == pytest.approx(work, rel=1e-4, abs=1e-6)
+    # The trapezoidal work at 0.1 ms is O(dt²): measured |ΔE − W| = 3.3e-9 J of W = 0.24 J
+    # (1.4e-8 relative). rel 1e-6, abs 1e-9 (were 1e-4, 1e-6) leave 70×.
+    assert plant.energy() - e0 == pytest.approx(work, rel=1e-6, abs=1e-9)
 
 
 def test_aba_against_rnea(leg):
@@ -88,6 +94,8 @@ def test_aba_against_rnea(leg):
     for _ in range(20):
         q, v, tau = rng.normal(size=3), rng.normal(size=3), rng.normal(scale=20, size=3)
         a = plant.acceleration(q, v, tau)
+        # torques of order 20 N·m: RNEA ∘ ABA agree to ~1e-12 relative (measured 3.2e-14 N·m);
+        # 1e-9 leaves room for another BLAS, far below any physics error
         np.testing.assert_allclose(pin.rnea(leg.model, data, q, v, a), tau, atol=1e-9)
 
 
@@ -112,6 +120,7 @@ def test_disturbance_and_interaction_enter_with_their_signs(leg):
     d = Plant(leg.model)
     d.reset(np.array([0.1, 0.2, 0.3]))
     d.step(np.zeros(3), tau_e=push)
+    # τ + τ_e against τ_e alone: the same sum, measured identical; 1e-14 ≈ 50 ulp of slack
     np.testing.assert_allclose(c.v, d.v, rtol=1e-14)
 
 
@@ -128,6 +137,7 @@ def test_substeps_converge(leg):
     reference = final(64)
     e1 = np.linalg.norm(final(1) - reference)
     e2 = np.linalg.norm(final(2) - reference)
+    # ideal 16 (2⁴); measured 20.4 at this coarse 20 ms step; third order gives 8, fifth 32
     assert 8 < e1 / e2 < 32
 
 

@@ -54,6 +54,7 @@ def test_shipped_schwartz_free_peaks_and_timing():
         ("AnkleAngles.X", np.argmin, -19.8, 64),
     ]:
         got, got_at = peak(free, column, kind)
+        # published to 0.1°: half a unit of the last digit (measured ≤ 0.046° off)
         assert got == pytest.approx(value, abs=0.05), column
         assert got_at == at, column
     assert free.column("HipAngles.X")[0] == pytest.approx(35.8, abs=0.05)
@@ -63,13 +64,15 @@ def test_shipped_schwartz_free_peaks_and_timing():
 def test_shipped_schwartz_speed_trend_and_sd():
     knee = [schwartz_table(s).column("KneeAngles.X").max() for s in SCHWARTZ_SPEEDS]
     hip = [schwartz_table(s).column("HipAngles.X").max() for s in SCHWARTZ_SPEEDS]
+    # published to 0.1°: half a unit of the last digit (measured ≤ 0.032°)
     np.testing.assert_allclose(knee, [44.7, 55.2, 59.1, 61.0, 61.9], atol=0.05)
-    # the upstream note rounds the VeryFast hip peak (45.048) to 45.1
+    # the upstream note rounds the VeryFast hip peak (45.048) to 45.1: 0.052° off, so 0.06
     np.testing.assert_allclose(hip, [32.0, 34.3, 36.7, 39.9, 45.1], atol=0.06)
     for speed in SCHWARTZ_SPEEDS:
         sd = schwartz_sd(speed)
         assert np.all(sd.degrees > 0.0)  # mean ± SD bounds are ordered in the source
-    assert 3.0 < schwartz_sd("Free").column("HipAngles.X").mean() < 7.0  # "SD is about 5"
+    # "SD is about 5" (measured 6.07°); a column of ranges or variances would be far outside
+    assert 3.0 < schwartz_sd("Free").column("HipAngles.X").mean() < 7.0
 
 
 def test_robot_columns_are_the_clinical_transforms_of_the_source():
@@ -109,10 +112,12 @@ def test_natural_interpolates_the_blended_differenced_table(natural):
     # linear drift removal: phase φ shifted by (½ − φ)(θ_100 − θ_0); both ends become the mean
     phase = free.percent / 100.0
     blended = table - np.outer(phase - 0.5, table[-1] - table[0])
+    # atol 1e-12 [deg] here and below: rounding of values ≤ 60° (ulp 7e-15); measured 0
     np.testing.assert_allclose(blended[0], blended[-1], atol=1e-12)
     np.testing.assert_allclose(blended[0], 0.5 * (table[0] + table[-1]), atol=1e-12)
-    assert np.abs(blended[0] - table[0]).max() > 0.05  # the blending is visible
+    assert np.abs(blended[0] - table[0]).max() > 0.05  # the blending is visible (measured 0.11°)
     q, _, _ = natural.evaluate(free.percent / 100.0 * T)
+    # the spline at its knots, through rad and back: measured 3.2e-14°
     np.testing.assert_allclose(deg(q), blended, atol=1e-9)
     np.testing.assert_array_equal(natural.degrees, table)  # the sample table is kept as given
     np.testing.assert_allclose(natural.knots_degrees, blended, atol=1e-12)
@@ -122,6 +127,9 @@ def test_natural_dense_peaks_match_the_source(natural):
     t = np.linspace(0.0, T, 4001)
     q = deg(natural.evaluate(t)[0])
     knee, hip_abd = q[:, 2], q[:, 0]
+    # Between the 2 % samples the spline may overshoot the sampled peak (59.1° at 72 %, 7.1° at
+    # 66 %) a little, and the peak moves by less than a sample: measured 59.19° at φ = 0.7235
+    # and 7.10° at 0.6565. The bands are one sample (0.02) either side and ≤ 0.5° above.
     assert 59.1 <= knee.max() <= 59.6
     assert 0.70 <= natural.phase(t[np.argmax(knee)]) <= 0.74
     assert 7.0 <= hip_abd.max() <= 7.4  # −HipAngles.Y: abduction peak of the swing
@@ -145,6 +153,9 @@ def test_continuity_across_the_cycle_boundary(which, request):
         after = traj.evaluate(boundary + eps)
         for k in range(3):
             jump = np.abs(after[k] - before[k]).max()
+            # Lipschitz: a continuous derivative moves by ≤ 2ε·slope across the boundary; 4ε
+            # doubles that and 1e-9 covers the rounding of t ± ε at t = 3T. Measured at most 0.50
+            # of this bound; a jump in θ̈ like the natural spline's below is 21 rad/s² ≫ 2e-5.
             assert jump <= 4 * eps * bounds[k] + 1e-9, (boundary, k, jump)
 
 
@@ -154,7 +165,7 @@ def test_a_non_periodic_spline_fails_the_continuity_check(natural):
 
     spline = CubicSpline(natural.knots_percent / 100, np.deg2rad(natural.knots_degrees))
     jump = np.abs(spline(1.0, 2) - spline(0.0, 2)).max() / T**2
-    assert jump > 1.0  # rad/s²
+    assert jump > 1.0  # rad/s² (measured 21.8; the check above allows ~2e-5)
 
 
 @pytest.mark.parametrize("which", ["natural", "second"])
@@ -167,6 +178,8 @@ def test_finite_differences_match_the_derivatives(which, request):
     q_m, qd_m, _ = traj.evaluate(t - h)
     _, qd, qdd = traj.evaluate(t)
     # central differences: O(h² max|θ⃛|) for θ (θ⃛ is bounded), O(h max|θ⃛|) for θ̇ (kinks of θ̈)
+    # The extra 1e-8 and 1e-7 cover the rounding of a difference quotient: ε·|θ|/h ≈ 2e-10 and
+    # ε·|θ̇|/h ≈ 1e-9. Measured 8.5e-10 rad/s and 2.5e-5 rad/s² (the kink term dominates).
     qddd_bound = _lipschitz(traj, 2)
     np.testing.assert_allclose((q_p - q_m) / (2 * h), qd, atol=h**2 * qddd_bound + 1e-8)
     np.testing.assert_allclose((qd_p - qd_m) / (2 * h), qdd, atol=h * qddd_bound + 1e-7)
@@ -177,6 +190,8 @@ def test_period_scaling_of_the_derivatives(natural):
     slow = natural.with_period(2.5 * T)
     q, qd, qdd = natural.evaluate(t)
     q2, qd2, qdd2 = slow.evaluate(2.5 * t)
+    # rounding of the phase 2.5t / 2.5T: measured 1.3e-15, 1.2e-14 and 7.5e-14 on values up to
+    # 1, 2 and 19 (θ̈'s atol larger for its larger values); a wrong power of 2.5 is off by 60 %
     np.testing.assert_allclose(q2, q, atol=1e-12)
     np.testing.assert_allclose(qd2, qd / 2.5, atol=1e-12)
     np.testing.assert_allclose(qdd2, qdd / 2.5**2, atol=1e-10)
@@ -192,7 +207,9 @@ def test_evaluate_shapes_periodicity_and_phase(natural):
     np.testing.assert_array_equal(qs[2], q)
     for k in (-3, -1, 1, 4):
         for a, b in zip(natural.evaluate(t + k * T), (qs, qds, qdds), strict=True):
+            # t + kT rounds the phase by ~1e-16·|k|: measured ≤ 5.9e-13 on θ̈ values up to 65
             np.testing.assert_allclose(a, b, atol=1e-9)
+    # phases of exact products: measured ≤ 2.2e-16 off (approx's default rel 1e-6)
     assert natural.phase(-0.1 * T) == pytest.approx(0.9)
     assert natural.phase(T) == 0.0
     assert natural.phase(2.5 * T) == pytest.approx(0.5)
@@ -203,26 +220,30 @@ def test_shifted_and_scaled_copies(natural):
     t = np.linspace(-1.0, 3.0, 81)
     lagged = natural.shifted(0.08)
     for a, b in zip(lagged.evaluate(t), natural.evaluate(t - 0.08), strict=True):
+        # the same phase rounded otherwise: measured 2.5e-15, 2.7e-14 and 1.1e-12 on values up
+        # to 1, 5 and 109 (the last within atol + the default rtol 1e-7 of 109)
         np.testing.assert_allclose(a, b, atol=1e-12)
     np.testing.assert_allclose(
         natural.shifted(0.03).shifted(0.05).evaluate(t)[0], lagged.evaluate(t)[0], atol=1e-12
     )
     assert lagged.with_period(2 * T).lag == pytest.approx(0.16)  # the lag keeps its phase
     # the cycle mean: a uniform grid over one period integrates a smooth periodic curve exactly
+    # (measured 2.8e-16 rad off; 1e-9 rad is rounding slack)
     grid = np.arange(4000) * T / 4000
     np.testing.assert_allclose(natural.evaluate(grid)[0].mean(axis=0), natural.mean, atol=1e-9)
     gains = [1.0, 0.8, 0.5, 1.0]
     small = natural.scaled(gains)
     q, qd, qdd = natural.evaluate(t)
     qs, qds, qdds = small.evaluate(t)
+    # one product per value: measured ≤ 5.6e-17 (atol 1e-12 here and below; values ≤ 121)
     np.testing.assert_allclose(qs - natural.mean, np.array(gains) * (q - natural.mean), atol=1e-12)
     np.testing.assert_allclose(qds, np.array(gains) * qd, atol=1e-12)
     np.testing.assert_allclose(qdds, np.array(gains) * qdd, atol=1e-12)
     np.testing.assert_allclose(small.evaluate(grid)[0].mean(axis=0), natural.mean, atol=1e-9)
     by_name = natural.scaled({"hip_flexion": 0.8, "knee_flexion": 0.5})
-    np.testing.assert_allclose(by_name.evaluate(t)[0], qs, atol=1e-12)
+    np.testing.assert_allclose(by_name.evaluate(t)[0], qs, atol=1e-12)  # same gains: identical
     knee_range = np.ptp(small.evaluate(grid)[0][:, 2]) / np.ptp(natural.evaluate(grid)[0][:, 2])
-    assert knee_range == pytest.approx(0.5)
+    assert knee_range == pytest.approx(0.5)  # measured 2.2e-16 off (default rel 1e-6)
 
 
 # --- the crouch reference and the OpenSim files ----------------------------------------------
@@ -233,6 +254,8 @@ def test_crouch_file_rows_are_counted_not_taken_from_the_header():
     assert "nRows=120" in text
     raw = opensim_table("crouch2")
     assert raw.degrees.shape[0] == 101
+    # rounding of the file's printed values: measured 7.1e-15 and 1.4e-14 off; 1e-9 is far
+    # below a row's spacing (1 %) and a non-midpoint row's deviation
     np.testing.assert_allclose(raw.percent, np.arange(101.0), atol=1e-9)
     # the odd rows are linear midpoints (why `second` interpolates the even rows only)
     np.testing.assert_allclose(
@@ -244,9 +267,11 @@ def test_crouch_file_rows_are_counted_not_taken_from_the_header():
 def test_crouch_knee_never_straightens(second):
     t = np.linspace(0.0, T, 4001)
     knee = deg(second.evaluate(t)[0][:, 2])
+    # ±0.5° around the range measured here (54.99° to 73.38°): "never straightens" is the
+    # minimum far above 0°, and a wrong column or sign lands far outside
     assert 54.5 <= knee.min() <= 55.5 and 73.0 <= knee.max() <= 74.0
     raw = opensim_table("crouch2")
-    # ten harmonics stay within 0.15° of the source at every (2 %) sample
+    # ten harmonics stay within 0.15° of the source at every (2 %) sample (measured 0.009° here)
     assert abs(deg(second.evaluate(0.5 * T)[0][2]) + raw.column("knee_angle_r")[50]) < 0.15
 
 
@@ -254,11 +279,14 @@ def test_second_is_low_passed_and_stays_on_the_data(second):
     exact_unsmoothed = GaitTrajectory(second.percent, second.degrees, LEG, T, name="crouch, exact")
     phases = second.knots_percent[:-1] / 100.0
     deviation = deg(second.evaluate(phases * T)[0]) - exact_unsmoothed.knots_degrees[:-1]
+    # the low-pass stays on the data: within the 0.15° stated for ten harmonics
+    # (exopin.reference.trajectory), measured 0.139° at worst
     assert np.abs(deviation).max() < 0.15
     t = np.linspace(0.0, T, 2201)
     qdd_smooth = np.abs(second.evaluate(t)[2]).max(axis=0)
     qdd_exact = np.abs(exact_unsmoothed.evaluate(t)[2]).max(axis=0)
-    assert qdd_exact[1] > 40.0 and qdd_smooth[1] < 0.6 * qdd_exact[1]  # hip flexion kink removed
+    # hip flexion kink removed: measured 49.8 rad/s² exact against 21.3 smoothed (0.43×)
+    assert qdd_exact[1] > 40.0 and qdd_smooth[1] < 0.6 * qdd_exact[1]
 
 
 def test_fourier_smoothing_keeps_a_band_limited_cycle():
@@ -266,6 +294,7 @@ def test_fourier_smoothing_keeps_a_band_limited_cycle():
     phase = percent / 100.0
     curve = 10 * np.sin(2 * np.pi * phase) + 5 * np.cos(4 * np.pi * phase) + 2.0
     smooth = GaitTrajectory(percent, curve[:, None], ("j",), T, harmonics=3)
+    # a band-limited curve passes the filter unchanged up to FFT rounding (measured 8.9e-15°)
     np.testing.assert_allclose(smooth.knots_degrees[:, 0], curve, atol=1e-9)
     with pytest.raises(TrajectoryError, match="harmonics need at least"):
         GaitTrajectory(percent, curve[:, None], ("j",), T, harmonics=25)
@@ -281,16 +310,19 @@ def test_opensim_normal_maps_onto_the_leg_without_options():
         c = raw.column(column)
         return c[1:-1] - (phase - 0.5) * (c[-1] - c[0])
 
+    # the spline at its knots, through rad and back: measured ≤ 2.8e-14° (atol 1e-9° each)
     np.testing.assert_allclose(q[:, 0], -periodic("hip_adduction_r"), atol=1e-9)
     np.testing.assert_allclose(q[:, 1], periodic("hip_flexion_r"), atol=1e-9)
     np.testing.assert_allclose(q[:, 2], -periodic("knee_angle_r"), atol=1e-9)
     np.testing.assert_allclose(q[:, 3], periodic("ankle_angle_r"), atol=1e-9)
     np.testing.assert_allclose(q[:, 4], -periodic("knee_angle_l"), atol=1e-9)
     knee = q[:, 2]
-    assert knee.max() == pytest.approx(58.3, abs=0.15)  # the source's peak, less the drift
-    assert raw.percent[1:-1][np.argmax(knee)] == pytest.approx(72.0)
+    # the source's peak, less the drift: measured 58.21° (0.094 off; 0.15 leaves 1.6×)
+    assert knee.max() == pytest.approx(58.3, abs=0.15)
+    assert raw.percent[1:-1][np.argmax(knee)] == pytest.approx(72.0)  # a sample: exactly 72
     with as_file(files("exopin.data.gait").joinpath("opensim", "normal.mot")) as path:
         by_path = load_reference(Path(path), LEG)
+    # the same file: measured identical (1e-12 rad of slack)
     np.testing.assert_allclose(by_path.evaluate(0.4)[0], ref.evaluate(0.4)[0][:3], atol=1e-12)
 
 
@@ -330,19 +362,25 @@ def test_mot_loader_signs_units_and_cycle_rule(tmp_path):
     _write_mot(tmp_path / "rad.sto", duration * phi, np.deg2rad(_cycle(phi)), "no")
     joints = LEG + ("ankle_flexion",)
     ref = load_reference(tmp_path / "deg.mot", joints, period=T)
+    # a difference of printed times (measured 2.2e-16 off; default rel 1e-6)
     assert read_mot(tmp_path / "deg.mot").duration == pytest.approx(duration)
     q = deg(ref.evaluate(phi * T)[0])
     expected = _cycle(phi) * np.array([1, -1, -1, 1])  # adduction and knee negated
+    # at the samples: measured 3.6e-14° off
     np.testing.assert_allclose(q, expected[:, [1, 0, 2, 3]], atol=1e-9)
     assert np.all(q[:, 2] > 0)  # knee flexion is positive
     # between the samples, against the closed form; derivatives with the chain rule 1/T
     fine = np.linspace(0.0, 1.0, 301)
     qf, qdf, _ = ref.evaluate(fine * T)
     w = 2 * np.pi * fine
+    # A cubic spline through 26 samples a cycle errs by ≤ 5/384·(2π/26)⁴·A = 4.4e-5·A, i.e.
+    # 1.2e-3° for A = 28°. Measured 2.5e-4°, 0.018 °/s (of 160) and 0.0026 °/s (of 23): the
+    # bounds leave 40×, 11× and 19×, and a missing 1/T chain rule would be off by 10 % (T = 1.1).
     np.testing.assert_allclose(deg(qf[:, 2]), 30 - 28 * np.cos(w), atol=0.01)
     np.testing.assert_allclose(deg(qdf[:, 2]), 28 * 2 * np.pi * np.sin(w) / T, atol=0.2)
     np.testing.assert_allclose(deg(qdf[:, 0]), -4 * 2 * np.pi * np.cos(w) / T, atol=0.05)
     in_rad = load_reference(str(tmp_path / "rad.sto"), joints, period=T)
+    # radians written with repr: the same numbers to rounding (measured 6.7e-16 rad)
     np.testing.assert_allclose(in_rad.evaluate(fine * T)[0], qf, atol=1e-12)
 
 
@@ -359,8 +397,10 @@ def test_csv_loader_percent_time_mapping_and_wrap(tmp_path):
     (tmp_path / "t.csv").write_text("\n".join(time_rows) + "\n")
     by_percent = load_reference(tmp_path / "p.csv", LEG)
     by_time = load_reference(tmp_path / "t.csv", LEG)
-    assert read_csv(tmp_path / "t.csv").duration == pytest.approx(0.9)
+    assert read_csv(tmp_path / "t.csv").duration == pytest.approx(0.9)  # measured exact
     t = np.linspace(0, T, 23)
+    # atol 1e-12 rad / 1e-9° in this test: the same samples by two routes, rounding only
+    # (measured 0 to 1.4e-14°)
     np.testing.assert_allclose(by_time.evaluate(t)[0], by_percent.evaluate(t)[0], atol=1e-12)
     np.testing.assert_allclose(
         deg(by_percent.evaluate(percent / 100 * T)[0][:, 2]), -values[:, 2], atol=1e-9
@@ -376,6 +416,7 @@ def test_csv_loader_percent_time_mapping_and_wrap(tmp_path):
     same = load_reference(
         tmp_path / "p.csv", LEG, mapping={"knee_flexion": JointMap("knee_flexion")}
     )
+    # the identity mapping changes nothing (atol 0 with the default rtol 1e-7; measured equal)
     np.testing.assert_allclose(same.evaluate(t)[0], by_percent.evaluate(t)[0], atol=0)
     # no 100 % row: the cycle closes on the first row
     (tmp_path / "open.csv").write_text("\n".join(rows[:-1]) + "\n")
@@ -387,6 +428,7 @@ def test_csv_loader_percent_time_mapping_and_wrap(tmp_path):
 def test_direct_construction_and_repr():
     traj = GaitTrajectory([0, 25, 50, 75], [[0.0], [10.0], [0.0], [-10.0]], ("j",), 2.0, name="x")
     q, qd, _ = traj.evaluate(np.array([0.0, 0.5, 2.0]))
+    # the knots themselves (measured exact; 1e-12° of slack)
     np.testing.assert_allclose(deg(q[:, 0]), [0.0, 10.0, 0.0], atol=1e-12)
     assert qd[0, 0] > 0 and "x" in repr(traj)
 

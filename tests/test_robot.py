@@ -22,6 +22,8 @@ JOINT = """
 def test_table1_masses_lengths_and_centres_of_mass(leg):
     m = leg.model
     thigh, shank = m.getJointId("hip_flexion"), m.getJointId("knee_flexion")
+    # Table 1's printed values, read from the URDF's text: measured exact (the default
+    # tolerances, rel 1e-6 / rtol 1e-7, are rounding slack; the next digit would be 1e-3 off)
     assert m.inertias[thigh].mass == pytest.approx(8.78)
     assert m.inertias[shank].mass == pytest.approx(11.58)
     np.testing.assert_allclose(m.inertias[thigh].lever, [0, 0, -0.225])
@@ -42,13 +44,17 @@ def _foot(leg, q):
 
 def test_clinical_signs_move_the_foot_the_right_way(leg):
     rest = _foot(leg, [0, 0, 0])
-    np.testing.assert_allclose(rest, [0, 0, -0.825], atol=1e-12)
+    np.testing.assert_allclose(rest, [0, 0, -0.825], atol=1e-12)  # 0.45 + 0.375: measured exact
+    # 0.3 rad about the hip moves the foot 0.825·sin 0.3 = 0.244 m, about the knee
+    # 0.375·sin 0.3 = 0.111 m (measured): the thresholds 0.2 m and 0.1 m take the sign and
+    # most of the size
     # abduction of a right leg: the foot moves to the right (−y) and up
     abducted = _foot(leg, [0.3, 0, 0])
     assert abducted[1] < -0.2 and abducted[2] > rest[2]
     # hip flexion: the foot moves forward (+x)
     assert _foot(leg, [0, 0.3, 0])[0] > 0.2
-    # knee flexion with the thigh vertical: the foot moves backward (−x)
+    # knee flexion with the thigh vertical: the foot moves backward (−x), in the sagittal plane
+    # (|y| measured exactly 0; 1e-12 m of slack)
     flexed = _foot(leg, [0, 0, 0.3])
     assert flexed[0] < -0.1 and abs(flexed[1]) < 1e-12
     # gravity pulls the flexed hip back toward extension: G_hip = dV/dq > 0 at positive flexion
@@ -65,13 +71,14 @@ def test_reduced_model_keeps_named_joints(leg):
     # the locked abduction tilts the leg sideways: the foot is off the sagittal plane
     data = reduced.model.createData()
     pin.framesForwardKinematics(reduced.model, data, np.zeros(2))
+    # 0.825·sin 0.1 = 0.082 m off the plane (measured); 0.05 m takes the sign and most of it
     assert data.oMf[reduced.model.getFrameId("foot")].translation[1] < -0.05
 
 
 def test_example_robot_data_human_left_leg():
     human = load_robot("human", joints=["left_hip_X", "left_hip_Y", "left_knee_Z"])
     assert human.n == 3 and human.source == "example-robot-data:human"
-    assert sum(human.link_masses().values()) > 10.0
+    assert sum(human.link_masses().values()) > 10.0  # a human leg's mass (measured 13.72 kg)
 
 
 def test_missing_file(tmp_path):

@@ -78,13 +78,18 @@ def test_sample_distributions(base):
     k0, b0 = np.array([150.0, 150.0, 80.0]), np.array([5.0, 5.0, 3.0])
     a0, d0 = np.array([0.9, 0.9, 0.8]), np.array([3.0, 5.0, 3.0])
     lo, hi = dist.lag_fraction
+    # KS p > 1e-3: a right law fails this one time in 1000 (these draws are seeded: measured
+    # p = 0.16, 0.98 and 0.68); a wrong one, e.g. K_h uniform instead of log-uniform, gives
+    # p = 2e-33 on these 1200 draws
     assert stats.kstest(lag, stats.uniform(lo, hi - lo).cdf).pvalue > 1e-3
     log_factor = np.log(k_h / k0).ravel()
     lo, hi = np.log(dist.stiffness_scale)
     assert stats.kstest(log_factor, stats.uniform(lo, hi - lo).cdf).pvalue > 1e-3
-    np.testing.assert_allclose(b_h / b0, k_h / k0, rtol=1e-12)  # one factor for K_h and B_h
+    # one factor for K_h and B_h: measured 2.5e-16 relative (a ratio each side, ~1 ulp)
+    np.testing.assert_allclose(b_h / b0, k_h / k0, rtol=1e-12)
     lo, hi = dist.amplitude_scale
     assert stats.kstest((amp / a0).ravel(), stats.uniform(lo, hi - lo).cdf).pvalue > 1e-3
+    # the stated range itself (measured 0.501 to 1.498)
     assert np.all((bound / d0 >= 0.5) & (bound / d0 <= 1.5))
 
     config = samples[0].apply(base)
@@ -104,6 +109,7 @@ def test_bad_distribution_is_a_config_error():
 def test_describe_closed_forms_and_nan_rows():
     values = np.array([[1.0, 10.0], [2.0, 20.0], [3.0, 30.0], [4.0, 40.0], [np.nan, np.nan]])
     d = describe(values)
+    # default rtol 1e-7 here: small exact arithmetic, measured ≤ 4.4e-16 off
     np.testing.assert_allclose(d["mean"], [2.5, 25.0])
     np.testing.assert_allclose(d["std"], [math.sqrt(5 / 3), 10 * math.sqrt(5 / 3)])
     np.testing.assert_allclose(d["p95"], [3.85, 38.5])  # linear: 3 + 0.85 (4 − 3)
@@ -116,21 +122,29 @@ def test_paired_interval_is_the_t_interval_and_detects_a_shift():
     d = 0.1 + rng.normal(0.0, 0.05, 30)
     p = paired(b + d, b)
     half = stats.t.ppf(0.975, 29) * d.std(ddof=1) / math.sqrt(30)
+    # the same sums of 30 differences of order 0.1 (ulp 1.4e-17): measured 0, 7e-17 and 0;
+    # abs 1e-14 and 1e-12 (for t.ppf) are rounding slack
     assert p.n == 30 and p.mean_difference == pytest.approx(d.mean(), abs=1e-14)
     assert p.median_difference == pytest.approx(np.median(d), abs=1e-14)
     assert (p.ci_low, p.ci_high) == pytest.approx((d.mean() - half, d.mean() + half), abs=1e-12)
+    # a shift of 2 standard deviations in all 30 pairs: measured p = 1.9e-9 (the exact
+    # Wilcoxon minimum for n = 30, all signs alike)
     assert p.direction() == "higher" and p.wilcoxon_p < 1e-4
     assert paired(b, b + d).direction() == "lower"
     flat = paired(b + rng.normal(0.0, 0.05, 30), b)
+    # no shift: measured p = 0.40; 0.01 is where "tie" stops being a fair reading
     assert flat.direction() == "tie" and flat.wilcoxon_p > 0.01
     with_nan = paired(np.r_[b + d, np.nan], np.r_[b, 1.0])
+    # the NaN pair dropped: the same 30 pairs, measured equal (approx's default rel 1e-6)
     assert with_nan.n == 30 and with_nan.mean_difference == pytest.approx(p.mean_difference)
 
 
 def test_proportion_clopper_pearson_closed_form():
     p = proportion(0, 100)
     assert p["fraction"] == 0 and p["ci_low"] == 0
-    assert p["ci_high"] == pytest.approx(1 - 0.025 ** (1 / 100), rel=1e-9)  # k = 0: 1 − (α/2)^(1/n)
+    # k = 0: 1 − (α/2)^(1/n); scipy's beta quantile against the closed form, measured 3.9e-13
+    # relative
+    assert p["ci_high"] == pytest.approx(1 - 0.025 ** (1 / 100), rel=1e-9)
 
 
 def _fake(controller, sample, error, tau_e, diverged=False):
@@ -260,6 +274,7 @@ def test_safety_stop_is_recorded(base, tmp_path):
     overrides = {"scenario.duration": 0.3, "safety.interaction_limit": 0.01}
     config = load_config(None, overrides | {"safety.interaction_time": 0.005})
     result = run_study(tiny(config, samples=1), tmp_path)
+    # stopped inside the 0.3 s run, after its start
     assert all(r.stop == "interaction" and 0.0 < r.stopped_at < 0.3 for r in result.results)
     summary = summarise_study(result)
     entry = summary["statistics"]["natural"]["ctc"]

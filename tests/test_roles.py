@@ -96,6 +96,8 @@ def test_roles_and_signs_match_the_known_answer(source, kw, expected):
 def test_axis_letter_names_leave_the_plane_to_the_geometry():
     roles = identify_joints(_load("human", {"joints": ["left_hip_Z", "left_hip_X"]}))
     assert [r.how for r in roles] == ["geometry", "geometry"]
+    # unit axes from the model's rotations: measured exact; 1e-6 allows a model file's rounded
+    # rotation, far below the 0.7 between two different axes
     np.testing.assert_allclose(roles[0].axis_in_base, [0, -1, 0], atol=1e-6)
     np.testing.assert_allclose(roles[1].axis_in_base, [1, 0, 0], atol=1e-6)
 
@@ -173,6 +175,7 @@ def test_pitch_exo_reads_minus_the_schwartz_hip_flexion():
     ref = load_reference("natural", pitch.joint_names, roles=roles)
     leg = load_reference("natural", ("hip_flexion", "knee_flexion"))
     t = np.linspace(0.0, 1.1, 7)
+    # the same spline negated: measured identical; 1e-12 rad of rounding slack
     np.testing.assert_allclose(ref.evaluate(t)[0], -leg.evaluate(t)[0], rtol=0, atol=1e-12)
 
 
@@ -249,6 +252,7 @@ def test_default_schedule_by_role():
         "left_knee_joint": "knee", "left_ankle_pitch_joint": "ankle",
     }  # fmt: skip
     targets = ImpedanceTargets.default(g1.joint_names, rules=rules)
+    # each role's schedule value at φ = 0 (measured exact; default rtol 1e-7)
     np.testing.assert_allclose(np.diag(targets.K_d(0.0)[0]), [400, 500, 350, 200])
 
 

@@ -36,8 +36,11 @@ def test_reference_outside_the_range_is_clipped_with_continuous_derivatives():
     # The derivatives are those of the clipped position: integrating θ̈ gives θ̇, θ̇ gives θ.
     for f, df in ((q, qd), (qd, qdd)):
         integral = f[0] + cumulative_trapezoid(df, dx=dt, axis=0, initial=0.0)
-        np.testing.assert_allclose(integral, f, atol=1e-4)  # wrong chain rule: O(1)
+        # trapezoid at 0.1 ms: measured 1.2e-7 rad and 2.3e-5 rad/s (4.4× under 1e-4); a wrong
+        # chain rule: O(1)
+        np.testing.assert_allclose(integral, f, atol=1e-4)
     # Continuity: no jump in any derivative anywhere (steps bounded by their rate times dt).
+    # 1.01: the sampled max rate may miss the true one by O(dt²); measured ratios 1.000001.
     for sig, bound in ((q, np.abs(qd).max() * dt), (qd, np.abs(qdd).max() * dt)):
         assert np.max(np.abs(np.diff(sig, axis=0))) <= 1.01 * bound
 
@@ -68,6 +71,8 @@ def test_smoothstep_is_c2_with_flat_ends():
     np.testing.assert_array_equal(dds, [0.0, 0.0])
     x = np.linspace(0, 1, 10001)
     s, ds, dds = smoothstep(x)
+    # np.gradient is a central difference at h = 1e-4: error h²/6·|s⁽³⁾| ≤ 1e-8·60/6 = 1e-7,
+    # measured 1.0e-7 and 6.0e-7 (for ds, |s⁽⁴⁾| ≤ 360); 10× and 17× under the bounds
     np.testing.assert_allclose(np.gradient(s, x)[1:-1], ds[1:-1], atol=1e-6)
     np.testing.assert_allclose(np.gradient(ds, x)[1:-1], dds[1:-1], atol=1e-5)
 
@@ -108,19 +113,23 @@ def test_smooth_start_begins_at_the_measured_posture_without_a_torque_rate_jump(
     smooth, abrupt = logs[0.5], logs[0.0]
     np.testing.assert_array_equal(smooth.q_r[0], smooth.q[0])  # starts at the measured posture
     np.testing.assert_array_equal(smooth.qd_r[0], smooth.qd[0])
+    # without the blend the start is off by the configured initial offset (measured 4°)
     assert np.max(np.abs(abrupt.q_r[0] - abrupt.q[0])) > np.radians(1.0)
     np.testing.assert_array_equal(smooth.q_r[600:], smooth.q_d[600:])  # blend over by 0.5 s
     # Derivatives consistent: θ̇_r is the derivative of θ_r through the blend.
     integral = smooth.q_r[0] + cumulative_trapezoid(smooth.qd_r, dx=smooth.dt, axis=0, initial=0)
-    np.testing.assert_allclose(integral, smooth.q_r, atol=1e-4)  # a wrong θ̇_r: O(δ) = 0.07
+    # trapezoid at 1 ms: measured 7.4e-6 rad (13× under 1e-4); a wrong θ̇_r: O(δ) = 0.07
+    np.testing.assert_allclose(integral, smooth.q_r, atol=1e-4)
     model = world.robot.model
     ff = pin.rnea(model, model.createData(), smooth.q[0], smooth.qd[0], smooth.qdd_d[0])
+    # the same RNEA call: measured identical; 1e-9 N·m on torques of 20 to 45 N·m is slack for
+    # CTC computing it along another path
     np.testing.assert_allclose(smooth.tau[0], ff, rtol=1e-9, atol=1e-9)
-    assert np.max(np.abs(abrupt.tau[0] - ff)) > 10.0
+    assert np.max(np.abs(abrupt.tau[0] - ff)) > 10.0  # measured 194 N·m (the error term)
     rate_s = safety_metrics(smooth)["torque_rate_peak_first_second"]
     rate_a = safety_metrics(abrupt)["torque_rate_peak_first_second"]
     print(f"first-second peak torque rate [N·m/s]: smooth {rate_s}, abrupt {rate_a}")
-    assert max(rate_s) < max(rate_a)
+    assert max(rate_s) < max(rate_a)  # measured 2.7e3 against 1.6e4 N·m/s
 
 
 def test_smooth_start_checks_its_duration():
@@ -160,23 +169,37 @@ def test_a_patient_pushing_past_the_threshold_triggers_the_stop_at_the_configure
         and stops[0]["kind"] == "interaction"
         and stops[0]["joint"] == "knee_flexion"
     )
+    # the tick's own time stamp (measured equal); 1e-12 s of slack, ≪ one 1 ms tick
     assert stops[0]["time"] == pytest.approx(log.t[k0 + hold - 1], abs=1e-12)
     k_stop = k0 + hold - 1
     after = slice(k_stop + 1, None)
     if mode == "damping":
-        B = np.array([40.0, 40.0, 5.0])  # default.toml, each below its cap ¼·ω0·I (270, 57, 5.25)
+        B = np.array([40.0, 40.0, 5.0])  # default.toml, each below its cap ¼·ω0·I (240, 75, 7.4)
+        # one product: measured identical; 1e-12 ≈ 5e3 ulp of slack
         np.testing.assert_allclose(log.tau_cmd[after], -B * log.z2[after], rtol=1e-12)
     else:
         ramp = log.tau_cmd[k_stop + 1 : k_stop + 1 + int(0.2 / log.dt)]
+        # never grows (1e-12 N·m rounding slack); measured: falls by ≥ 0.09 N·m every tick
         assert np.all(np.diff(np.abs(ramp), axis=0) <= 1e-12)
         assert np.all(log.tau_cmd[k_stop + 1 + int(0.2 / log.dt) :] == 0.0)
     m = safety_metrics(log)
     assert m["safety_stops"] == 1 and m["first_stop_joint"] == "knee_flexion"
 
 
-def test_no_stop_below_the_threshold_and_round_trip_of_events(tmp_path):
-    config, world = _resisting(torque=30.0)  # |τ_e| stays below 45 N·m at the knee
+def test_no_stop_when_the_push_is_over_the_threshold_for_less_than_its_time_and_events_round_trip(
+    tmp_path,
+):
+    # A 30 N·m push takes |τ_e| at the knee to 48 N·m, over the 45 N·m threshold, but for 82
+    # ticks in a row (measured), less than the 0.1 s interaction_time: no stop.
+    config, world = _resisting(torque=30.0)
     log = run(world, make_controller("asmc", world.robot, config))
+    over = np.abs(log.tau_e[:, 2]) > config["safety"]["interaction_limit"]["knee"]
+    longest, length = 0, 0
+    for o in over:
+        length = length + 1 if o else 0
+        longest = max(longest, length)
+    hold = int(round(config["safety"]["interaction_time"] / log.dt))
+    assert 0 < longest < hold
     assert log.stops == []
     config, world = _resisting()
     log = run(world, make_controller("asmc", world.robot, config))
@@ -260,6 +283,7 @@ def test_the_saturation_window_catches_a_bang_bang_command_that_crosses_zero():
     commands = _bang_bang_through_zero(2000)
     sup = _one_joint(saturation_window=0.5)
     assert _drive(sup, commands) == 398
+    # 398 ticks of 1 ms; approx's default rel 1e-6 for k·dt rounding (measured exact)
     assert sup.events[0].kind == "saturation" and sup.stop_time == pytest.approx(0.398)
     assert abs(sup.events[0].value) == LIMIT
     assert _drive(_one_joint(saturation_window=0.2), commands) is None
@@ -296,7 +320,7 @@ def test_the_chattering_watch_stops_a_limit_to_limit_command_and_not_a_gait_sinu
     assert _drive(sup, [LIMIT * (-1) ** k for k in range(1000)]) == 39
     event = sup.events[0]
     assert event.kind == "chattering" and event.joint == "j" and event.stop
-    assert event.value == pytest.approx(3950.0, rel=1e-12)
+    assert event.value == pytest.approx(3950.0, rel=1e-12)  # sums of ±10: exact (measured)
     sup = _one_joint(saturation_time=np.inf, chattering_limit=300.0)
     assert _drive(sup, [LIMIT * (-1) ** (k // 5) for k in range(1000)]) == 159
     assert sup.events[0].value == pytest.approx(630.0 / 0.2, rel=1e-12)
@@ -369,23 +393,24 @@ def test_the_damping_stop_is_capped_by_the_inertia_and_decays_without_ringing():
     """B = 20 N·m·s/rad on I = 0.011 kg·m²: B·dt/I = 1.8 and B/I = 9 ω0, the velocity rings.
 
     Capped at ¼·ω0·I = 0.25·200·0.011 = 0.55 N·m·s/rad (B·dt/I = 0.05), it decays monotonically
-    at about B/I = 50 /s: below 2·e^{−50·0.3} ≈ 6e-7 rad/s after 0.3 s (allowing for the
-    observer's start, < 1e-4).
+    at about B/I = 50 /s: below 2·e^{−50·0.3} ≈ 6e-7 rad/s after 0.3 s; measured 5.4e-7, so the
+    bound is 1e-6 (was 1e-4), and a rate of 45 /s (B 10 % low) would already give 2.7e-6.
     """
     from exopin.observer import nominal_b0
 
     inertia = 1.0 / nominal_b0(_foot())
-    assert inertia[0] == pytest.approx(0.011, rel=1e-9)
+    assert inertia[0] == pytest.approx(0.011, rel=1e-9)  # measured 3e-16 relative: rounding
     ringing = _stopped_foot(_foot_supervisor())  # today's rule: no cap
     assert np.count_nonzero(np.diff(np.sign(ringing)) != 0) >= 2, "B = 20 must ring here"
-    assert ringing.min() < -0.01  # swings back by more than 0.5 % of v0 = 2 rad/s
+    # swings back by more than 0.5 % of v0 = 2 rad/s (measured −0.149 rad/s, 7 %)
+    assert ringing.min() < -0.01
     sup = _foot_supervisor(inertia=inertia, velocity_bandwidth=200.0)
     with pytest.warns(UserWarning, match="ankle 20 > 0.55"):
         v = _stopped_foot(sup)
-    assert sup.damping_applied[0] == pytest.approx(0.55, rel=1e-9)
+    assert sup.damping_applied[0] == pytest.approx(0.55, rel=1e-9)  # measured 2e-16 relative
     assert np.all(v > 0.0), "no sign change"
     assert np.all(np.diff(v) <= 0.0), "monotonic decay"
-    assert v[300] < 1e-4
+    assert v[300] < 1e-6  # see the docstring
 
 
 def test_the_default_leg_keeps_its_configured_damping():
@@ -394,6 +419,7 @@ def test_the_default_leg_keeps_its_configured_damping():
     config = _quiet()
     world = build_world(config)
     sup = world.supervisor
+    # the docstring's values to four figures: measured ≤ 1.1e-4 relative off
     np.testing.assert_allclose(sup.damping_cap(world.dt), [240.2, 75.04, 7.436], rtol=1e-3)
     sup.reset(world.dt)
     np.testing.assert_array_equal(sup.damping_applied, [40.0, 40.0, 5.0])
@@ -414,11 +440,14 @@ def test_effort_metrics_closed_form():
         effort_limit=np.array([10.0]),
     )  # fmt: skip
     m = effort_metrics(log)
+    # ∫sin² over whole cycles sampled evenly: exact for the rectangle rule (measured 0 off);
+    # rel 1e-6 for the rounding of 20000 terms
     assert m["patient_work_per_cycle_j"][0] == pytest.approx(0.5, rel=1e-6)
     assert m["robot_work_per_cycle_j"][0] == pytest.approx(-0.5, rel=1e-6)
     assert m["robot_assist_fraction"][0] == 0.0
     # P_r = −sin²: resisting wherever sin² > ε = 0.01, i.e. all but 2 arcsin(0.1)/π of the time.
     expected = 1.0 - 2.0 * np.arcsin(0.1) / np.pi
+    # a count of ticks: quantised to 1/20000 = 5e-5, measured 3.1e-5 off; 1e-3 = 20 ticks
     assert m["robot_resist_fraction"][0] == pytest.approx(expected, abs=1e-3)
 
 
@@ -435,7 +464,7 @@ def test_in_the_loop_the_tracked_reference_stays_in_the_clinical_range(name):
         design = build_impedance(config, world.robot, world.period)
         table = impedance_table(design, world.period, world.dt)
     log = run(world, make_controller(name, world.robot, config, table))
-    assert np.degrees(log.q_d[:, 2].max()) > 50.0
-    assert np.degrees(log.q_r[:, 2].max()) < 40.0
+    assert np.degrees(log.q_d[:, 2].max()) > 50.0  # the gait does go past 40° (measured 59.2°)
+    assert np.degrees(log.q_r[:, 2].max()) < 40.0  # the limit itself (measured 39.9994°)
     if name == "ctc":  # the hip joints stay far from their limits: untouched, bit for bit
         np.testing.assert_array_equal(log.q_r[:, :2], log.q_d[:, :2])

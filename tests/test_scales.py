@@ -56,6 +56,8 @@ def test_effective_inertia_is_the_cycle_mean_of_the_inverse_diagonal():
         m = np.triu(m) + np.triu(m, 1).T
         values.append(1.0 / np.diag(np.linalg.inv(m)))
     expected = np.mean(values, axis=0)
+    # two paths (computeMinverse against CRBA and a dense inverse) agree to rounding: measured
+    # 4.4e-16 relative; 1e-12 allows for another BLAS, a different sampling would be ≥ 1e-4 off
     np.testing.assert_allclose(joint_scales(robot).inertia, expected, rtol=1e-12)
     # the hip abduction joint carries the whole leg about x: the largest of the three
     assert expected[0] > expected[1] > expected[2] > 0.0
@@ -72,6 +74,9 @@ def test_a_leg_twice_as_heavy_gets_twice_the_torque_gains_and_the_same_accelerat
         scales = scales_for(config, robot)
         gains[label] = {n: gains_for(n, config, robot, scales) for n in ("asmc", "smc", "astsm")}
         gains[label]["size"] = scales.size_ratio
+    # doubling every mass doubles M(θ) exactly in binary: measured exactly 2; 1e-9 is slack
+    # for the rounding of the inverse, and the tolerances below are of the same kind (measured
+    # exact, default rtol 1e-7 where none is given)
     np.testing.assert_allclose(gains["heavy"]["size"], 2.0, rtol=1e-9)
     light_g, heavy_g = gains["light"], gains["heavy"]
     # torques scale with the inertia: Γ_j = 4 ω_c M̄_j · multiplier, K_j = ρ̄ s_j · multiplier
@@ -92,6 +97,7 @@ def test_the_world_scales_the_patient_and_limits_with_the_size(tmp_path):
         )
         worlds[factor] = build_world(config)
     light, heavy = worlds[1.0], worlds[2.0]
+    # exact factors of 2 (measured exact; 1e-9 and 1e-12 are rounding slack)
     np.testing.assert_allclose(heavy.patient.K_h, 2.0 * light.patient.K_h, rtol=1e-9)
     np.testing.assert_allclose(
         heavy.supervisor.tau_e_limit, 2.0 * light.supervisor.tau_e_limit, rtol=1e-9
@@ -111,8 +117,10 @@ def test_a_light_ankle_is_switched_no_harder_per_unit_inertia_than_the_adult_kne
     scales = joint_scales(robot)
     knee = reference_joints()["knee_flexion"].inertia
     ankle = scales.columns.index("ankle_flexion")
+    # κ = M̄_ankle / M̄_knee below 1 (measured equal; approx's default rel 1e-6)
     assert scales.switching_scale[ankle] == pytest.approx(scales.inertia[ankle] / knee)
-    assert scales.switching_scale[ankle] < 0.1  # a 1 kg foot: M̄ ≈ 0.007 kg·m² vs 0.149
+    # a 1 kg foot: M̄ ≈ 0.0071 kg·m² vs 0.149, κ measured 0.048
+    assert scales.switching_scale[ankle] < 0.1
 
 
 def test_a_physical_gain_where_a_multiplier_belongs_is_refused():

@@ -44,7 +44,8 @@ def test_ctc_on_the_exact_model_tracks_with_an_error_of_order_dt():
         f"CTC, exact model: max |θ − θ_d| = {np.degrees(coarse):.2e} deg at 2 ms, "
         f"{np.degrees(fine):.2e} deg at 1 ms"
     )
-    assert np.degrees(fine) < 0.05  # the stated tolerance at 1 kHz
+    assert np.degrees(fine) < 0.05  # the stated tolerance at 1 kHz; measured 0.013°
+    # O(dt): ideal ratio 2 for dt halved, measured 1.96; O(dt²) would give 4, O(1) 1.
     assert 1.5 < coarse / fine < 2.8
 
 
@@ -63,8 +64,9 @@ def test_same_seed_same_result_bit_for_bit():
     assert not np.array_equal(changed.q, logs[0].q)
 
 
-def test_common_random_numbers_across_controllers():
-    """Every controller of a comparison sees the same plant, disturbance and noise."""
+def test_common_random_numbers_one_config_builds_the_same_world_twice():
+    """Every controller of a comparison sees the same plant, disturbance and noise: each
+    controller's world is built anew from the one config, and comes out the same."""
     config = load_config(overrides={"scenario.duration": 0.3})
     a, b = build_world(config), build_world(config)
     assert np.array_equal(a.tau_d, b.tau_d)
@@ -90,10 +92,12 @@ def test_metrics_of_a_short_run_are_consistent():
     assert set(m) == set(METRIC_KEYS)
     for key in METRIC_KEYS:
         assert len(m[key]) == 3 and all(np.isfinite(m[key]))
-    # RMS never exceeds the peak; the steady window is part of the whole run
+    # RMS never exceeds the peak; the steady window is part of the whole run. The 1e-12 is
+    # rounding slack for the case of equality (values of order 1 to 10, ~100 ulp).
     for j in range(3):
         assert m["rms_error_deg"][j] <= m["max_abs_error_deg"][j] + 1e-12
         assert m["rms_error_steady_deg"][j] <= m["max_abs_error_deg"][j] + 1e-12
         assert m["interaction_rms_nm"][j] <= m["interaction_peak_nm"][j] + 1e-12
-    # a pure controller tracks θ_d: both error measures agree
+    # a pure controller tracks θ_d: both error measures agree (θ_r = θ_d: measured identical;
+    # the default rtol 1e-7 only allows for rounding, the values differ by 0.03° to 0.5°)
     np.testing.assert_allclose(m["rms_error_steady_deg"], m["rms_error_desired_deg"])

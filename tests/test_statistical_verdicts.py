@@ -69,12 +69,15 @@ def test_log_ratio_interval_closed_form():
     # log(a/b) = 0 and log 4: mean log 2, sd log4/√2, se = log 2, so the 95 % interval of the
     # geometric mean ratio is 2^(1 ± t) with t = t_0.975(1).
     out = ratio([1.0, 8.0], [1.0, 2.0])
+    # rel 1e-12 for exp/log rounding (measured 1.1e-16), 1e-9 where t quantiles enter (measured
+    # 1.1e-14; the T975 above are scipy's to 1e-15); the same below
     assert out["n"] == 2 and out["estimate"] == pytest.approx(2.0, rel=1e-12)
     assert out["ci_low"] == pytest.approx(2.0 ** (1 - T975[1]), rel=1e-9)
     assert out["ci_high"] == pytest.approx(2.0 ** (1 + T975[1]), rel=1e-9)
     # An exact common ratio: the point; NaN pairs and non-positive values are dropped.
     out = ratio([0.3, 0.6, math.nan, 0.0, 0.9], [3.0, 6.0, 1.0, 1.0, 9.0])
     assert out["n"] == 3 and out["dropped"] == 1
+    # a zero-width interval at the common ratio 0.1 (measured 2.8e-16 relative off)
     assert out["estimate"] == out["ci_low"] == out["ci_high"] == pytest.approx(0.1, rel=1e-12)
 
 
@@ -82,6 +85,7 @@ def test_mean_interval_closed_form():
     out = mean_interval([1.0, 2.0, 3.0, math.nan])  # mean 2, sd 1, se 1/√3
     half = T975[2] / math.sqrt(3.0)
     assert out["n"] == 3 and out["estimate"] == 2.0
+    # measured 3e-16 relative off; rel 1e-9 as above
     assert (out["ci_low"], out["ci_high"]) == pytest.approx((2.0 - half, 2.0 + half), rel=1e-9)
 
 
@@ -144,6 +148,8 @@ def test_reference_velocity_rms_is_what_a_run_logs(base, velocity):
     log = run(*assemble_run(base, "ctc"))
     steady = log.steady()  # the paper reproduction's RMS θ̇_d (exopin.paper)
     expected = np.sqrt(np.mean(log.qd_d[steady] ** 2, axis=0))
+    # the same samples of θ̇_d, averaged in one order or another: rounding only (rtol 1e-12,
+    # plus np.allclose's default atol 1e-8 on values of order 1)
     assert np.allclose(velocity, expected, rtol=1e-12)
     short = load_config(None, {"scenario.duration": 0.5})
     assert all(math.isnan(v) for v in reference_velocity_rms(short, "natural"))
@@ -157,10 +163,14 @@ def test_claims_c_d_e_from_their_intervals(base, velocity):
     summary = summarise_study(_study(base, velocity))
     claims = summary["claims"]["natural"]
     knee = claims["chattering_ratio"]["asmc / smc"][2]
+    # the constructed share 0.5, exact per sample (measured 4.4e-16 off)
     assert knee["n"] == N and knee["estimate"] == pytest.approx(0.5, rel=1e-9)
     rel = claims["observer_relative_error"]["imp-asmc"]
+    # the constructed shares, each times a 5 % wobble that averages to 4.7e-4 relative over the
+    # 30 samples (measured); 1 % is 20× that
     assert [r["estimate"] for r in rel] == pytest.approx([0.01, 0.02, 0.08], rel=0.01)
     sat = claims["saturated"]["imp-asmc"]
+    # Clopper-Pearson for k = 0 in closed form (measured 3e-15 relative; default rel 1e-6)
     assert sat[0]["fraction"] == 0.0 and sat[0]["ci_high"] == pytest.approx(1 - 0.025 ** (1 / N))
     words = {name.split(" (")[0]: v.word for name, v in _by_name(summary).items()}
     assert words["IMP-ASMC has the lowest tracking error of the impedance controllers"] == "holds"

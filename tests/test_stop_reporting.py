@@ -45,16 +45,19 @@ def test_metrics_json_lists_the_events_and_the_metrics_before_the_stop(stopped, 
     stops = [e for e in entry["events"] if e["stop"]]
     assert len(stops) == 1
     assert stops[0]["kind"] == "interaction" and stops[0]["joint"] == "knee_flexion"
+    # the tick's time stamp (measured exact; 1e-12 s ≪ one 1 ms tick), and a value over the
+    # 45 N·m threshold (measured 74.6 N·m)
     assert stops[0]["time"] == pytest.approx(STOP_S, abs=1e-12) and stops[0]["value"] > 45.0
     assert entry["stopped_at_s"] == pytest.approx(STOP_S, abs=1e-12)
     assert (entry["stop_kind"], entry["stop_joint"]) == ("interaction", "knee_flexion")
     # Up to the stop: the 849 ticks t = 0 … 0.848 s, the last with the controller's torque.
     log = stopped.logs["asmc"]
     before = truncated(log, 849)
-    assert len(before.t) == 849 and before.t[-1] == pytest.approx(0.848)
+    assert len(before.t) == 849 and before.t[-1] == pytest.approx(0.848)  # k·dt, measured exact
     assert entry["metrics_before_stop"] == compute_metrics(before)
     # The whole run's numbers are unchanged and, after 0.35 s of the damping mode, far worse.
     assert entry["rms_error_deg"] == stopped.metrics["asmc"]["rms_error_deg"]
+    # measured 23.8° against 1.85° (12.9×): the stop's damping mode lets the knee go
     assert entry["rms_error_deg"][2] > 5.0 * entry["metrics_before_stop"]["rms_error_deg"][2]
 
 
@@ -121,4 +124,5 @@ def test_simulate_prints_one_line_per_stop_on_stderr(tmp_path):
     assert any(line.startswith("warning: asmc's metrics after 0.85 s describe") for line in lines)
     assert "asmc†" in result.stdout
     stops = json.loads((out / "metrics.json").read_text())["controllers"]["asmc"]["events"]
+    # the same stop read back from the printed file (default rel 1e-6 for the printing)
     assert [(e["kind"], e["time"]) for e in stops] == [("interaction", pytest.approx(STOP_S))]

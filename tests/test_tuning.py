@@ -54,7 +54,8 @@ def _assert_same_gains(a, b, rtol=1e-12):
 @pytest.mark.parametrize("name", sorted(CLASSES))
 def test_rule_is_the_gains_classes_defaults(name, robot):
     """Multipliers of 1 give the documented ω_c rule, not whatever the config ships (the class
-    defaults are the rule on the shipped leg, printed to 5 significant digits: rtol 1e-4)."""
+    defaults are the rule on the shipped leg, printed to 5 significant digits: rtol 1e-4;
+    measured 7.4e-5 for ASMC, 2.5e-5 for ASTSM, exact for CTC and SMC)."""
     _assert_same_gains(_as_gains(name, RULE_GAINS[name], robot), CLASSES[name](), rtol=1e-4)
 
 
@@ -82,11 +83,12 @@ def test_gains_table_holds_the_rounded_multipliers_of_each_group():
 def test_multipliers_scale_the_rule_and_keep_joint_ratios(robot):
     rule = _as_gains("asmc", RULE_GAINS["asmc"], robot)
     doubled = _as_gains("asmc", gains_table("asmc", {"Gamma": 2.0, "rho": 0.5}), robot)
+    # multiplying by 2 and 0.5 is exact in binary (measured exact); 1e-15 ≈ 5 ulp of slack
     np.testing.assert_allclose(np.divide(doubled.Gamma, rule.Gamma), 2.0, rtol=1e-15)
     np.testing.assert_allclose(np.divide(doubled.rho, rule.rho), 0.5, rtol=1e-15)
     assert (doubled.lambda1, doubled.phi) == (rule.lambda1, rule.phi)
     ctc = _as_gains("ctc", gains_table("ctc", {"Kp": 1.23456}), robot)
-    assert ctc.Kp == pytest.approx(625.0 * 1.23, rel=1e-15)
+    assert ctc.Kp == pytest.approx(625.0 * 1.23, rel=1e-15)  # one product: measured exact
 
 
 def _result(error, tau_e, tau, tv, saturation=0.0, diverged=False):
@@ -105,6 +107,8 @@ def _result(error, tau_e, tau, tv, saturation=0.0, diverged=False):
 
 def test_objective_closed_form_and_penalties():
     o = Objective()
+    # closed forms of a few exact terms each: pytest.approx's default rel 1e-6 is rounding
+    # slack; a wrong weight or penalty moves a cost by ≥ 0.5
     plain = _result(0.5, 10.0, 50.0, 1e4)
     assert o.run_cost(plain) == pytest.approx(1.0 + 0.5 + 0.5 + 1.0)  # mean error 1.0 deg
     assert o.run_cost(_result(0.5, 10.0, 50.0, 1e4, saturation=0.02)) == pytest.approx(13.0)
@@ -137,6 +141,7 @@ def test_tuning_is_seeded_starts_from_the_rule_and_keeps_the_best(tiny_tuning):
     assert t.train_tuned == min(h["cost"] for h in t.history) <= t.train_rule
     best = min(t.history, key=lambda h: h["cost"])
     assert t.gains == gains_table("ctc", best["multipliers"])
+    # inside the search space's bounds (the 0.25 and 4 of SEARCH_SPACES)
     assert all(0.25 <= m <= 4.0 for h in t.history for m in h["multipliers"].values())
     assert t.simulations == 4 * 1 * 1
     again = tune_controller("ctc", config, settings)

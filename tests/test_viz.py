@@ -107,6 +107,7 @@ def test_frames_are_the_log_rows_at_50_hz():
     rows = viz.frame_indices(t, 50.0)
     np.testing.assert_array_equal(rows, np.arange(50) * 20)
     rows30 = viz.frame_indices(t, 30.0)
+    # the nearest 1 ms row: within half a row (measured 0.33 ms at worst)
     assert rows30.size == 30 and np.all(np.abs(t[rows30] - np.arange(30) / 30.0) <= 0.5e-3)
     for bad in (2000.0, 0.0, -5.0, np.nan):
         with pytest.raises(ConfigError):
@@ -127,6 +128,8 @@ def test_keyframes_follow_closed_form_kinematics_of_theta_and_theta_d(drawn):
         knee = L_THIGH * np.stack([np.sin(th2), 0 * th2, -np.cos(th2)], axis=1)
         phi = th2 - th3  # the shank's angle from the vertical, forward positive
         axis = np.stack([np.sin(phi), 0 * phi, -np.cos(phi)], axis=1)
+        # The page stores single precision (exopin.viz.recorder): ulp 1.2e-7 at 1 m, so 2e-6 m
+        # (and rad below) is ~16 ulp; measured 3e-8 to 4.4e-8. A wrong sign or angle is ≥ 1e-2 off.
         np.testing.assert_allclose(pos, knee + 0.1875 * axis, atol=2e-6)
         down = np.array([quat_rotate(qq, np.array([0.0, 0.0, -1.0])) for qq in quat])
         np.testing.assert_allclose(down, axis, atol=2e-6)
@@ -136,23 +139,26 @@ def test_torque_markers_sit_at_the_joints_and_scale_with_tau_e(drawn, leg):
     log, _, info, clips, commands = drawn
     rows = info.frame_index["imp-asmc"]
     base = "/meshcat/exopin/imp-asmc/tau_e"
-    assert info.peak_tau_e == pytest.approx(20.0, rel=1e-9)
+    assert info.peak_tau_e == pytest.approx(20.0, rel=1e-9)  # the sampled peak: measured exact
     u = np.abs(log.tau_e[rows]) / 20.0
     _, knee_at = track(clips[f"{base}/knee_flexion"], ".position")
     th2 = log.q[rows, 1]
     expected = np.stack(
         [L_THIGH * np.sin(th2), np.full_like(th2, info.marker_y), -L_THIGH * np.cos(th2)]
     )
-    np.testing.assert_allclose(knee_at, expected.T, atol=2e-6)
-    assert info.marker_y < -0.05  # in front of the leg, towards the camera at -y
+    np.testing.assert_allclose(knee_at, expected.T, atol=2e-6)  # single precision, see above
+    # in front of the leg, towards the camera at -y (measured −0.135 m)
+    assert info.marker_y < -0.05
     # the hip's two markers do not move; flexion's is lifted one sphere diameter above abduction's
     abd = still_transform(commands, f"{base}/hip_abduction")[:3, 3]
     flex = still_transform(commands, f"{base}/hip_flexion")[:3, 3]
     assert f"{base}/hip_abduction" not in clips
+    # single precision (ulp 1.2e-8 at 0.1 m): measured 2e-9 m off
     np.testing.assert_allclose(flex - abd, [0, 0, 2.1 * markers.max_radius()], atol=1e-6)
     for j, joint in enumerate(leg.joint_names):
         clip = clips[f"{base}/{joint}/sphere"]
         _, scale = track(clip, ".scale")
+        # single precision: 1e-6 relative is ~8 ulp; measured 5.6e-8
         np.testing.assert_allclose(scale, np.repeat(viz.torque_scale(u[:, [j]]), 3, 1), rtol=1e-6)
         visible = np.stack(
             [
@@ -172,6 +178,7 @@ def test_torque_markers_sit_at_the_joints_and_scale_with_tau_e(drawn, leg):
 def test_color_and_size_map():
     u = np.linspace(0, 1, 11)
     rgb = viz.torque_color(u)
+    # the map's end colours exactly (measured exact; default rtol 1e-7)
     np.testing.assert_allclose(rgb[0], [1, 1, 1])
     np.testing.assert_allclose(rgb[-1], [1, 0, 0])
     assert np.all(np.diff(rgb[:, 1]) < 0) and np.all(rgb[:, 0] == 1)
@@ -186,19 +193,22 @@ def test_pelvis_stands_at_hip_height_and_the_camera_frames_the_leg_from_the_side
     _, _, info, _, commands = drawn
     stage = still_transform(commands, "/meshcat/exopin")[:3, 3]
     grid = still_transform(commands, "/Grid")[:3, 3]
-    assert stage[2] - grid[2] == pytest.approx(HIP_HEIGHT, abs=1e-6)  # hip 0.88 m above the grid
+    # hip 0.88 m above the grid; single precision (ulp 6e-8 at 0.88 m), measured 4.8e-9 m off
+    assert stage[2] - grid[2] == pytest.approx(HIP_HEIGHT, abs=1e-6)
     (cam,) = [
         c["value"] for c in commands if c["type"] == "set_property" and c["property"] == "position"
     ]
     camera = np.array([cam[0], -cam[2], cam[1]])  # Meshcat's y-up camera frame to the world's
+    # single precision at 2 m (ulp 2.4e-7): measured 5e-8 m off
     np.testing.assert_allclose(camera, info.camera_position, atol=1e-6)
-    assert camera[1] < 0 and abs(camera[0]) < 1e-9  # on the right of the leg, across y: sagittal
+    # on the right of the leg, across y: sagittal (x measured exactly 0; 1e-9 m of slack)
+    assert camera[1] < 0 and abs(camera[0]) < 1e-9
     # the leg (grid to pelvis top) subtends between half and all of the vertical field of view
     fov = 2 * np.arctan(np.tan(np.radians(layout.CAMERA_FOV_DEG / 2)) / layout.CAMERA_ZOOM)
     top, bottom = np.array([0, 0, stage[2] + 0.11]), np.array([0, 0, grid[2]])
     rays = [p - camera for p in (top, bottom)]
     angle = np.arccos(rays[0] @ rays[1] / np.linalg.norm(rays[0]) / np.linalg.norm(rays[1]))
-    assert 0.5 * fov < angle < fov
+    assert 0.5 * fov < angle < fov  # measured 0.63 of the field of view
 
 
 def test_side_by_side_runs_share_one_scale(leg):
@@ -209,8 +219,10 @@ def test_side_by_side_runs_share_one_scale(leg):
     assert info.runs == ("imp-asmc", "asmc") and info.peak_tau_e == 10.0
     left = still_transform(commands, "/meshcat/exopin/imp-asmc")[:3, 3]
     right = still_transform(commands, "/meshcat/exopin/asmc")[:3, 3]
+    # single precision: measured 9.5e-9 relative (default rtol 1e-7, ~1 ulp of float32)
     np.testing.assert_allclose(right - left, [info.spacing, 0, 0])
-    assert info.spacing > 0.6  # wider than a swinging leg
+    # wider than a swinging leg (±0.3 rad of an 0.825 m leg sweeps ~0.5 m); measured 0.88 m
+    assert info.spacing > 0.6
     assert not any("theta_r" in c["path"] for c in commands)
     # the same constant |τ_e| is half-red on the left, full red on the right
     shown = {
@@ -327,6 +339,7 @@ def test_a_passive_ankle_is_drawn_at_its_logged_angle_and_the_ghosts_at_rest():
             pin.forwardKinematics(model, data, np.concatenate([q[row], q_ankle[row]]))
             rotation = data.oMi[ankle_id].rotation @ foot.placement.rotation
             for axis in np.eye(3):
+                # single precision, as above: measured ≤ 4.1e-8
                 np.testing.assert_allclose(quat_rotate(quat[f], axis), rotation @ axis, atol=2e-6)
     # Against the foot of a leg whose ankle is locked at rest, the drawn foot is turned by
     # exactly the logged ankle angle.
@@ -336,6 +349,8 @@ def test_a_passive_ankle_is_drawn_at_its_logged_angle_and_the_ghosts_at_rest():
         pin.forwardKinematics(model, data, np.concatenate([log.q[row], [0.0]]))
         locked = data.oMi[ankle_id].rotation @ foot.placement.rotation
         turn = np.arccos(np.clip((np.trace(drawn.T @ locked) - 1.0) / 2.0, -1.0, 1.0))
+        # arccos near a small angle amplifies the single-precision rounding: measured 2.8e-7 rad
+        # at worst (at a 0.034 rad turn); 1e-5 rad = 6e-4°
         assert turn == pytest.approx(abs(ankle[row, 0]), abs=1e-5)
 
 
@@ -349,6 +364,8 @@ def test_the_human_model_with_meshes_can_be_drawn():
     # the mesh's URDF scale is in the still transform; the animated quaternion is a pure rotation
     still = still_transform(commands, thigh)
     (obj,) = [o for o in robot.visual_model.geometryObjects if o.name == "left_upperleg_0"]
+    # single precision throughout (~1.2e-7 relative): measured 2.5e-8 (scale), 3.6e-8 (unit
+    # quaternion) and 2.7e-8 (rotated axes); the bounds leave ≥ 30×
     np.testing.assert_allclose(np.linalg.norm(still[:3, :3], axis=0), obj.meshScale, rtol=1e-5)
     _, quat = track(clips[thigh], ".quaternion")
     np.testing.assert_allclose(np.linalg.norm(quat, axis=1), 1.0, atol=1e-6)
@@ -513,12 +530,16 @@ def test_headless_chromium_renders_the_leg_large_from_the_side(tmp_path, leg):
     shot = screenshot(scene, tmp_path / "gait.png")
     blank = screenshot(empty, tmp_path / "empty.png")
     assert shot.shape == blank.shape == (600, 800, 3)
+    # a channel changed by more than 40 of 255: not antialiasing or compression noise
     changed = np.abs(shot - blank).max(axis=2) > 40
+    # measured 12 % of the pixels changed (two screenshots); 5 % leaves 2.4×
     assert changed.mean() > 0.05, (
         f"only {changed.mean():.1%} of the pixels differ from an empty scene"
     )
     # The animation plays in real time, so the pose caught varies, and the therapist's ghost
     # may hide most of the shank: only ask that the URDF's orange is drawn at all.
+    # measured 0 in the empty scene and 0.32 % to 0.41 % of the pixels (1500 to 2000 px) in the
+    # gait scene; 0.05 % is 240 px, 6× below
     assert orange(blank).mean() < 1e-4 and orange(shot).mean() > 0.0005
     # The drawing (pelvis, leg, ghosts, joint spheres) is one blob once thin lines and text
     # are opened away. Seen from the side it stands 380-400 px of 600 here; with Meshcat's
@@ -527,4 +548,5 @@ def test_headless_chromium_renders_the_leg_large_from_the_side(tmp_path, leg):
     blobs, _ = ndimage.label(solid)
     largest = np.argmax(np.bincount(blobs.ravel())[1:]) + 1
     rows, cols = ndimage.find_objects(blobs)[largest - 1]
+    # measured 398 and 409 px: above 300 px tells a side view from the far front view (170 px)
     assert rows.stop - rows.start > 0.5 * shot.shape[0], f"drawing {rows} of 600 rows"

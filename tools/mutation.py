@@ -118,6 +118,14 @@ DEFAULT_TESTS: dict[str, list[str]] = {
 #: Mutants that cannot change behaviour, by module, keyed by :attr:`Mutant.key`, with why.
 #: Survivors that are not equivalent but accepted for now, by module and key, with why.
 ACCEPTED: dict[str, dict[str, str]] = {
+    "exopin.impedance.certificate": {
+        "alphas = np.logspace(-2, 3, 41) if alphas is None else np.asarray(alphas, dtype=float) "
+        "## const 3->6@29": (
+            "the scan's upper end (1e3 1/s, documented): for M_d ⪰ 0 the score has one peak, so a "
+            "wider scan finds the same α whenever α* ≤ 1e3 1/s (the control rate); only a decay "
+            "rate faster than the control loop would differ"
+        ),
+    },
     "exopin.simulation": {
         "divergence_limit: float = 10.0 ## const 10.0->20.0@30": (
             "a dataclass default no code path uses: World is only built by build_world, which "
@@ -142,6 +150,45 @@ EQUIVALENT: dict[str, dict[str, str]] = {
         "self._drive = (0.0, 0.0, 0.0) ## const 0.0->1.0@33": _RESET,
     },
     "exopin.controllers.astsm": {"self.dt = 0.0 ## const 0.0->1.0@18": _RESET},
+    "exopin.safety": {
+        "self._hold_e = max(1, int(np.ceil(self.tau_e_time / dt - 1e-9))) "
+        "## const 1e-09->2e-09@65": (
+            "the size of a rounding guard: only a time within 2e-9 ticks (2 ps at 1 kHz) above a "
+            "whole number of ticks would count differently"
+        ),
+        "self._mid = 0.5 * (np.where(finite, lo, 0.0) + np.where(finite, hi, 0.0)) "
+        "## const 0.0->1.0@48": (
+            "where the range is not finite its half-width is inf, so |θ − mid| > inf never "
+            "holds whatever mid is"
+        ),
+        "self._block_index = 1 if np.isfinite(self.chattering_limit) else -1 ## drop USub@73": (
+            "with an infinite limit the watch's threshold c·τ_max·t_c is inf, so it runs but can "
+            "never stop (speed only)"
+        ),
+    },
+    "exopin.controllers.impedance": {
+        "self.n = self.M_d.shape[0] ## const 0->1@32": (
+            "M_d is checked square, so shape[1] == shape[0]"
+        ),
+        "self._G = np.zeros((0, 3 * n, 3 * n)) ## const 0->1@28": (
+            "replaced at reset() for a fixed or tabulated impedance; a general callable never "
+            "reads it"
+        ),
+        "self._G = np.zeros((0, 3 * n, 3 * n)) ## const 3->6@38": (
+            "replaced at reset() for a fixed or tabulated impedance; a general callable never "
+            "reads it"
+        ),
+        "with threadpool_limits(limits=1): ## const 1->0@42": (
+            "a BLAS thread count: the same products with any thread count (speed only)"
+        ),
+        "self._res[:] = 0.0 ## const 0.0->1.0@23": (
+            "the first step's product writes the whole buffer (out=) before anything reads it"
+        ),
+        "self._use = 0 ## const 0->1@20": (
+            "at the first tick ξ = ξ̇ = 0, so switching from triple 1 to the scheduled triple 0 "
+            "costs ΔH = 0, which EnergyTank.request always grants: the first tick uses triple 0"
+        ),
+    },
     "exopin.plant": {
         "if np.any(b > 0.0) or np.any(c > 0.0): ## Gt->GtE@22": (
             "with zero friction it selects the general RK4 path with zero friction terms: the "
@@ -174,6 +221,21 @@ EQUIVALENT: dict[str, dict[str, str]] = {
     "exopin.simulation": {
         "inv_resolution = 1.0 / resolution if resolution > 0.0 else 0.0 ## const 0.0->1.0@63": (
             "inv_resolution is only read inside `if resolution > 0.0`"
+        ),
+    },
+    "exopin.impedance.conditions": {
+        "s[:, term.power] += c * (lo if c > 0 else hi) ## Gt->GtE@43": (
+            "c > 0 and c >= 0 differ only for c == 0, and no term of a ⪰ condition has a zero "
+            "coefficient (the only one, (μ), has 1, 1, −1, −1; CONDITIONS is a constant table)"
+        ),
+    },
+    "exopin.impedance.certificate": {
+        "if -res.fun > scores[i]: ## Gt->GtE@7": (
+            "differs only on a bit-exact tie of Brent's best value with the scan's, where both "
+            "branches return the same score (only the α reaching it may differ); the score is "
+            "concave in α (M_d ⪰ 0), so a tie needs a plateau (a binding condition whose "
+            "α-coefficient is exactly 0) or Brent landing exactly on the scan point: not with "
+            "continuous data"
         ),
     },
 }

@@ -46,7 +46,13 @@ PAPER_COLUMNS = (
 METRICS_DIGITS = 4
 #: The compact outputs of the reproduction, written into ``--out`` and into the gallery; CI
 #: regenerates them and compares them with the committed ones (``viz/``).
-GALLERY_FILES = ("paper_natural.md", "paper_second.md", "table2.md", "paper_metrics.json")
+GALLERY_FILES = (
+    "paper_natural.md",
+    "paper_second.md",
+    "table2.md",
+    "paper_verdicts.md",
+    "paper_metrics.json",
+)
 
 
 def reproduce(
@@ -64,7 +70,8 @@ def reproduce(
 
     Besides each trajectory's folder and ``report.md``, writes the compact outputs
     :data:`GALLERY_FILES` into ``out_dir`` (and, if given, into ``gallery``): the README's table
-    of each gait (:func:`paper_table`), Table 2 of the natural gait (:func:`table2_markdown`) and
+    of each gait (:func:`paper_table`), Table 2 of the natural gait (:func:`table2_markdown`), the
+    verdicts of both gaits with the reference's torque demand (:func:`verdicts_markdown`) and
     every metric rounded to :data:`METRICS_DIGITS` significant digits (:func:`paper_metrics`).
 
     Raises:
@@ -80,6 +87,7 @@ def reproduce(
             f"the first cycle and would be empty; give --duration of at least {2 * period:g} s"
         )
     sections = []
+    judged: dict[str, list] = {}
     configs = {}
     for trajectory in TRAJECTORIES:
         cfg = copy.deepcopy(dict(config))
@@ -100,6 +108,7 @@ def reproduce(
         steady = log.steady()
         velocity_rms = np.sqrt(np.mean(log.qd_d[steady] ** 2, axis=0)).tolist()
         verdicts = judge(comparison.metrics, velocity_rms)
+        judged[trajectory] = verdicts
         sections.append(
             f"## {trajectory} gait (seed {cfg['scenario']['seed']}, uncertainty "
             f"{cfg['scenario']['uncertainty']:.0%}, patient {cfg['patient']['model']})\n\n"
@@ -118,6 +127,9 @@ def reproduce(
     compact["table2.md"] = table2_markdown(
         natural.metrics, natural.scenario["joint_names"], "natural"
     )
+    compact["paper_verdicts.md"] = verdicts_markdown(
+        {t: c.scenario for t, c in comparisons.items()}, judged
+    )
     velocity = {}
     for trajectory, comparison in comparisons.items():
         log = comparison.logs["imp-asmc"]
@@ -132,6 +144,42 @@ def reproduce(
         with atomic_path(Path(gallery) / "fig4_observer.png") as tmp:
             tmp.write_bytes((out / "fig4_observer.png").read_bytes())
     return report
+
+
+def verdicts_markdown(
+    scenarios: Mapping[str, Mapping[str, Any]], verdicts: Mapping[str, Sequence[Any]]
+) -> str:
+    """The README's single-seed verdicts: each claim's word and the numbers it rests on, per gait.
+
+    Args:
+        scenarios: each gait's ``metrics.json`` scenario (seed, uncertainty, patient, the
+            reference's torque demand and the effort limits).
+        verdicts: each gait's :func:`exopin.verdicts.judge`, in the report's order.
+
+    Returns:
+        Markdown: per gait, one bullet per verdict (``**word**: claim — numbers``), then the peak
+        torque demand of the reference against the effort limits.
+    """
+    lines = []
+    for trajectory, found in verdicts.items():
+        scenario = scenarios[trajectory]
+        sc = scenario["config"]["scenario"]
+        lines += [
+            f"**{trajectory} gait** (seed {sc['seed']}, uncertainty {sc['uncertainty']:.0%}, "
+            f"patient {scenario['config']['patient']['model']})",
+            "",
+        ]
+        lines += [f"- **{v.word}**: {v.claim} — {v.detail}" for v in found]
+        demand = scenario.get("reference_demand") or {}
+        if demand.get("peak_torque_nm"):
+            peaks = ", ".join(f"{x:.1f}" for x in demand["peak_torque_nm"])
+            limits = ", ".join(f"{x:g}" for x in scenario["effort_limits_nm"])
+            lines.append(
+                f"- the reference's torque demand (peak RNEA torque of the nominal model along "
+                f"θ_d) per joint: {peaks} N·m, against the effort limits {limits} N·m"
+            )
+        lines.append("")
+    return "\n".join(lines)
 
 
 def table2_markdown(

@@ -24,9 +24,12 @@ current one: a warning, not a failure (a study takes minutes; the message says h
 The deterministic paper reproduction needs no hash: CI regenerates it and compares
 (:func:`compare_outputs`).
 
-**Tables of the longer studies**: :func:`robustness_table` (from ``summary.json``) and
-:func:`realism_table` (from the safety report's JSON), written into the gallery by
-``scripts/make_gallery.py``.
+**Tables of the longer studies**: :func:`robustness_table` and :func:`robustness_verdicts` (from
+``summary.json``) and :data:`SAFETY_TABLES` (from the safety report's JSON: :func:`effort_table`,
+:func:`resist_table`, :func:`start_table`, :func:`realism_table`, :func:`energy_table`), written
+into the gallery by ``scripts/make_gallery.py --tables-only``. The impedance design's tables are
+written by ``scripts/design_impedance.py --gallery`` and ``scripts/impedance_experiment.py
+--gallery``, the paper reproduction's by ``scripts/reproduce_paper.py --gallery``.
 """
 
 from __future__ import annotations
@@ -54,9 +57,20 @@ README_BLOCKS = (
     "viz/paper_natural.md",
     "viz/paper_second.md",
     "viz/table2.md",
-    "viz/robustness_natural.md",
-    "viz/safety_realism.md",
+    "viz/paper_verdicts.md",
     "viz/verdicts_statistical.md",
+    "viz/robustness_natural.md",
+    "viz/robustness_second.md",
+    "viz/robustness_verdicts.md",
+    "viz/impedance_corrected.md",
+    "viz/impedance_paper.md",
+    "viz/impedance_benchmark.md",
+    "viz/impedance_experiment.md",
+    "viz/safety_resist.md",
+    "viz/safety_start.md",
+    "viz/safety_realism.md",
+    "viz/safety_energy.md",
+    "viz/safety_effort.md",
 )
 #: The gallery's manifest of where each of its files came from (:func:`record_provenance`).
 MANIFEST = "provenance.json"
@@ -74,6 +88,17 @@ REGENERATE = (
         "safety_*.md",
         "python scripts/safety_report.py --json results/safety.json && "
         "python scripts/make_gallery.py --tables-only",
+    ),
+    ("impedance_corrected.md", "python scripts/design_impedance.py --gallery viz"),
+    (
+        "impedance_paper.md",
+        "python scripts/design_impedance.py --conditions paper --out results/impedance_paper.npz "
+        "--gallery viz",
+    ),
+    ("impedance_benchmark.md", "python scripts/design_impedance.py --benchmark --gallery viz"),
+    (
+        "impedance_experiment.md",
+        "python scripts/impedance_experiment.py --seed 0 --samples 2000 --gallery viz",
     ),
     ("*", "python scripts/make_gallery.py"),
 )
@@ -543,3 +568,217 @@ def realism_table(safety: Mapping[str, Any]) -> str:
         for name in order
     ]
     return "\n".join(lines) + "\n"
+
+
+def _joints(safety: Mapping[str, Any]) -> str:
+    """How a per-joint cell reads: the joint names the report records, else their order."""
+    names = safety.get("joint_names")
+    if names:
+        return "per joint (" + ", ".join(str(n).replace("_", " ") for n in names) + ")"
+    return "per joint, in the robot's joint order"
+
+
+def _cells(values: Sequence[float] | None, digits: int, thousands: bool = False) -> str:
+    if values is None:
+        return "n/a"
+    spec = f",.{digits}f" if thousands else f".{digits}f"
+    return ", ".join(
+        "n/a" if v is None or (isinstance(v, float) and math.isnan(v)) else format(v, spec)
+        for v in values
+    )
+
+
+def _require_section(safety: Mapping[str, Any], key: str, number: int, what: str) -> Any:
+    if not safety.get(key):
+        raise ReadmeError(
+            f"the safety report has no {what} section (run scripts/safety_report.py with "
+            f"section {number})"
+        )
+    return safety[key]
+
+
+def effort_table(safety: Mapping[str, Any]) -> str:
+    """The safety report's section 1 (the default scenario): stops and the patient's effort.
+
+    Per controller: the safety stops of the run, the patient's mechanical work per gait cycle, and
+    the fractions of the gait during which the robot assists and resists the patient.
+
+    Raises:
+        ReadmeError: the report has no section 1.
+    """
+    runs = _require_section(safety, "default", 1, "default-scenario")
+    lines = [
+        f"Default scenario, {_joints(safety)}:",
+        "",
+        "| controller | safety stops | patient's work per cycle [J] | robot assists "
+        "[fraction of the gait] | robot resists [fraction of the gait] |",
+        "|---|---:|---|---|---|",
+    ]
+    for name, run in runs.items():
+        s, e = run["safety"], run["effort"]
+        stops = str(s["safety_stops"])
+        if s["safety_stops"]:
+            stops += f" ({s['first_stop_kind']} at {s['first_stop_s']:.2f} s)"
+        lines.append(
+            f"| {name.upper()} | {stops} | {_cells(e['patient_work_per_cycle_j'], 2)} | "
+            f"{_cells(e['robot_assist_fraction'], 2)} | {_cells(e['robot_resist_fraction'], 2)} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def resist_table(safety: Mapping[str, Any]) -> str:
+    """The safety report's section 2: a patient who resists hard mid-swing, and the stop it trips.
+
+    Raises:
+        ReadmeError: the report has no section 2.
+    """
+    resist = _require_section(safety, "resist", 2, "resisting-patient")
+    lines = [
+        f"A scripted patient adds {resist['torque_nm']:+.0f} N·m at the knee from t = "
+        f"{resist['onset_s']:.3f} s (mid-swing of the third cycle); the interaction stop is "
+        f"configured to trip after {1000 * resist['configured_s']:.0f} ms above its threshold.",
+        "",
+        "| controller | first stop | at t [s] | after the onset [ms] | peak \\|τ_e\\| at the knee "
+        "[N·m] |",
+        "|---|---|---:|---:|---:|",
+    ]
+    for name, run in resist["runs"].items():
+        stops = [e for e in run.get("events", ()) if e.get("stop")]
+        if stops:
+            e = stops[0]
+            stop = f"{e['kind']}, {str(e['joint']).replace('_', ' ')}"
+            at, after = f"{e['time']:.3f}", f"{1000 * run['delay_s']:.0f}"
+        else:
+            stop, at, after = "none", "—", "—"
+        lines.append(f"| {name.upper()} | {stop} | {at} | {after} | {run['peak_nm']:.1f} |")
+    return "\n".join(lines) + "\n"
+
+
+def start_table(safety: Mapping[str, Any]) -> str:
+    """The safety report's section 3: the first second with and without the smooth start.
+
+    Per controller and joint: the peak torque rate over the first second and the torque at
+    t = 0, with the abrupt start → with the smooth start.
+
+    Raises:
+        ReadmeError: the report has no section 3.
+    """
+    start = _require_section(safety, "smooth_start", 3, "smooth-start")
+    blends = sorted({float(k) for run in start.values() for k in run})
+    if len(blends) != 2 or blends[0] != 0.0:
+        raise ReadmeError(
+            f"the safety report's smooth-start section has blends {blends}; expected 0 and one "
+            "smooth start"
+        )
+    abrupt, smooth = (next(k for k in start[next(iter(start))] if float(k) == b) for b in blends)
+    lines = [
+        f"The first second, abrupt start → {blends[1]:g} s smooth start, {_joints(safety)}:",
+        "",
+        "| controller | peak torque rate in the first second [N·m/s] | \\|τ(0)\\| [N·m] |",
+        "|---|---|---|",
+    ]
+    for name, run in start.items():
+        a, s = run[abrupt], run[smooth]
+        rates = " / ".join(
+            f"{x:,.0f} → {y:,.0f}"
+            for x, y in zip(
+                a["torque_rate_peak_first_second"], s["torque_rate_peak_first_second"], strict=True
+            )
+        )
+        torque = f"{_cells(a['initial_torque_nm'], 1)} → {_cells(s['initial_torque_nm'], 1)}"
+        lines.append(f"| {name.upper()} | {rates} | {torque} |")
+    return "\n".join(lines) + "\n"
+
+
+def energy_table(safety: Mapping[str, Any]) -> str:
+    """The safety report's section 5: the energy IMP-ASMC's varying impedance produces, and tanks.
+
+    Raises:
+        ReadmeError: the report has no section 5.
+    """
+    energy = _require_section(safety, "energy", 5, "energy")
+    e = energy["no_tank"]
+    phases = e["by_phase_j"]
+    width = 100 / len(phases)
+    lines = [
+        f"IMP-ASMC, {energy['cycles']} gait cycles, no tank: the varying impedance produces "
+        f"{e['produced_j']:.2f} J (net {e['net_j']:.2f} J) against {e['input_j']:.1f} J of "
+        f"patient input and {e['dissipated_j']:.1f} J dissipated; {_joints(safety)} "
+        f"{_cells(e['by_joint_j'], 2)} J; per {width:g} % of the cycle (from heel strike) "
+        f"{_cells(phases, 2)} J.",
+        "",
+        "| energy tank | produced [J] | ticks held | lowest level [J] | RMS τ_e [N·m] | "
+        "peak \\|τ_e\\| [N·m] |",
+        "|---|---:|---:|---:|---|---|",
+        f"| none | {e['produced_j']:.2f} | 0 | — | {_cells(e['interaction_rms_nm'], 2)} | "
+        f"{_cells(e['interaction_peak_nm'], 2)} |",
+    ]
+    for label, tank in energy.get("tanks", {}).items():
+        lowest = tank["min_tank_j"]
+        level = "—" if not math.isfinite(tank["maximum_j"]) else f"{lowest:.2f}"
+        lines.append(
+            f"| {label} | {tank['produced_j']:.2f} | {tank['held_ticks']:,d} | {level} | "
+            f"{_cells(tank['interaction_rms_nm'], 2)} | {_cells(tank['interaction_peak_nm'], 2)} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+#: The safety report's README tables: file name → the function that writes it.
+SAFETY_TABLES = {
+    "safety_effort.md": effort_table,
+    "safety_resist.md": resist_table,
+    "safety_start.md": start_table,
+    "safety_realism.md": realism_table,
+    "safety_energy.md": energy_table,
+}
+
+
+def robustness_verdicts(summary: Mapping[str, Any]) -> str:
+    """The robustness study's verdicts (:func:`exopin.study.report.verdict_table`) and divergence.
+
+    The verdicts are judged again by the current rule (:func:`exopin.study.report.verdicts`)
+    from the summary's statistics, so that a summary written before a claim was judged by
+    intervals still gets its words from them; a claim the summary has no statistics for is left
+    out. Then one line on the runs: how many, on which backend, how long, and how many diverged.
+    """
+    from exopin.study.report import verdict_table, verdicts
+
+    judged = {**summary, "verdicts": [v.to_json() for v in verdicts(summary)]}
+    table = verdict_table(judged)
+    runs = diverged = 0
+    high = 0.0
+    for controllers in summary["statistics"].values():
+        for entry in controllers.values():
+            d = entry["diverged"]
+            runs += int(d["n"])
+            diverged += round(float(d["fraction"]) * int(d["n"]))
+            high = max(high, float(d["ci_high"]))
+    timing = summary.get("timing") or {}
+    line = f"{runs} runs"
+    if timing.get("wall_s"):
+        line += (
+            f" on {timing.get('workers')} worker(s) ({timing.get('backend')}) in "
+            f"{timing['wall_s']:.0f} s"
+        )
+    line += f"; diverged: {diverged}"
+    if diverged == 0:
+        line += f" (95 % CI of each controller and gait: [0, {high:.3g}])"
+    relative = []
+    for trajectory, pairs in summary.get("paired", {}).items():
+        for pair in ("imp-asmc vs asmc", "imp-smc vs smc"):
+            entries = pairs.get(pair, {}).get("interaction_rms_nm")
+            if entries:
+                a, b = (x.upper() for x in pair.split(" vs "))
+                cells = ", ".join(_number(100 * _num(e["relative"]), 0) for e in entries)
+                relative.append(f"{a} vs {b} on the {trajectory} gait {cells} %")
+    out = table + "\n" + line + ".\n"
+    if relative:
+        out += (
+            "\nRMS τ_e, the paired mean difference relative to the pure controller's mean, per "
+            "joint: " + "; ".join(relative) + ".\n"
+        )
+    return out
+
+
+def _num(x: Any) -> float:
+    return math.nan if x is None else float(x)

@@ -234,8 +234,10 @@ def best_alpha(
 ) -> tuple[float, float]:
     """The α that maximises the smallest normalised corrected margin of a fixed profile.
 
-    A log-spaced scan followed by a bounded Brent refinement (golden section with parabolic
-    steps, :func:`scipy.optimize.minimize_scalar`).
+    A log-spaced scan (by default 41 values of α from 1e-2 to 1e3 1/s: the Lyapunov decay rates
+    a gait impedance can have, from a hundredth of the gait rate to the control rate) followed by
+    a bounded Brent refinement (golden section with parabolic steps,
+    :func:`scipy.optimize.minimize_scalar`) between the best scan point's neighbours.
 
     Returns:
         (α, its smallest normalised margin min_c margin_c/required_c: ≥ 1 means the conditions
