@@ -77,7 +77,9 @@ def main(argv=None) -> int:
     # Every value and output is checked before the measurements, not after them.
     require(args.duration > 0.0, f"--duration must be positive [s], got {args.duration}")
     require(args.batch_duration > 0.0, "--batch-duration must be positive [s]")
-    require(args.study_samples >= 1, f"--study-samples must be at least 1, got {args.study_samples}")
+    require(
+        args.study_samples >= 1, f"--study-samples must be at least 1, got {args.study_samples}"
+    )
     if args.json:
         check_output_file(args.json, "--json")
     if args.gallery:
@@ -112,7 +114,9 @@ def main(argv=None) -> int:
         print(f"  {name:<34s} {value:8.1f}")
     loops = loop_costs(config, args.duration)
     result["loop_s_per_simulated_s"] = loops
-    print(f"\nclosed loop, one run, wall s per simulated s (median of 3 runs of {args.duration:g} s)")
+    print(
+        f"\nclosed loop, one run, wall s per simulated s (median of 3 runs of {args.duration:g} s)"
+    )
     for name, value in loops.items():
         print(f"  {name:<10s} {value:8.4f}   {value / loops['bare']:5.2f}× bare")
     batches = batch_costs(config, duration=args.batch_duration)
@@ -163,7 +167,9 @@ def main(argv=None) -> int:
     if args.gallery:
         from exopin.readme import provenance, record_provenance
 
-        command = "python scripts/benchmark.py " + " ".join(argv if argv is not None else sys.argv[1:])
+        command = "python scripts/benchmark.py " + " ".join(
+            argv if argv is not None else sys.argv[1:]
+        )
         target = Path(args.gallery) / "performance.md"
         write_text_atomic(target, performance_markdown(result, TARGETS, command.strip()))
         record_provenance(args.gallery, ["performance.md"], provenance(sys.argv))

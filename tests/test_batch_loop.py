@@ -27,8 +27,8 @@ from exopin.simulation import SIGNALS, run, run_batch
 from exopin.study import Study, run_study
 from exopin.study.executor import PoolBackend
 from exopin.study.runs import batches, evaluate_batch, evaluate_run
-from exopin.study.study import run_specs
 from exopin.study.sampling import draw_samples
+from exopin.study.study import run_specs
 from exopin.uncertainty import perturb_model
 
 DURATION = 0.6  # s: past the smooth start (0.5 s) and long enough for several safety windows
@@ -90,10 +90,13 @@ def test_members_with_different_gains_batch_and_stay_bit_identical():
 
 
 def test_a_stopped_a_saturating_and_a_diverging_member_do_not_disturb_their_neighbours():
-    """Run 0 is stopped by the supervisor (interaction limit far below the cuff torque), run 1
-    saturates (sliding gain ×50), run 2 diverges (a divergence limit of 0.46 rad: ‖θ‖ starts at 0.40
-    and the gait reaches 0.50 at 0.11 s), run 3 is the default. Each is reported as alone; the diverged
-    one as the same exception."""
+    """Stopped, saturating and diverging members next to a quiet one.
+
+    Run 0 is stopped by the supervisor (interaction limit far below the cuff torque), run 1
+    saturates (sliding gain ×50), run 2 diverges (a divergence limit of 0.46 rad: ‖θ‖ starts at
+    0.40 and the gait reaches 0.50 at 0.11 s), run 3 is the default. Each is reported as alone;
+    the diverged one as the same exception.
+    """
     base = _config()
     quiet = _config()
     stopped = _config(**{"safety.interaction_limit": 0.5})

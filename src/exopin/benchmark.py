@@ -127,8 +127,10 @@ def loop_costs(
 
 
 def sampled_worlds(config: dict, count: int, name: str = "imp-asmc") -> tuple[list, list]:
-    """``count`` worlds of the robustness study's samples (plants, patients, noise) and their
-    controllers ``name``: what one batch of a study advances."""
+    """``count`` sampled worlds of the robustness study and their controllers ``name``.
+
+    The samples' plants, patients and noise differ: what one batch of a study advances.
+    """
     from exopin.experiment import assemble_run
     from exopin.study.sampling import draw_samples
 
@@ -202,9 +204,12 @@ def batch_costs(
 
 
 def plant_call_costs(config: dict, batch: int = 64, calls: int = 200) -> dict[str, float]:
-    """µs per ABA of B different sampled plants: a loop of ``pinocchio.aba`` over their models,
-    against ``pinocchio.abaInParallel`` on a ModelPool (one model for every column: what it can
-    do; it cannot hold B different models, one per column)."""
+    """µs per ABA of B different sampled plants, two ways.
+
+    A loop of ``pinocchio.aba`` over their models, against ``pinocchio.abaInParallel`` on a
+    ModelPool (one model for every column: what it can do; it takes one model per thread, not
+    one per column, so it cannot integrate B different plants).
+    """
     worlds, _ = sampled_worlds(config, batch, "ctc")
     models = [w.true_model for w in worlds]
     datas = [m.createData() for m in models]
@@ -237,8 +242,10 @@ def study_throughput(
     duration: float = 10.0,
     batch: int | None = None,
 ) -> dict[int, dict[str, float]]:
-    """Simulated seconds per wall second of a robustness study (every controller, both gaits,
-    ``samples`` samples of ``duration`` s) on 1 and 2 local workers, through batches."""
+    """Simulated seconds per wall second of a robustness study on 1 and 2 local workers.
+
+    Every controller, both gaits, ``samples`` samples of ``duration`` s, through batches.
+    """
     from exopin.resources import DEFAULT_BATCH
     from exopin.study import Study, open_backend, run_study
 
@@ -256,8 +263,11 @@ def study_throughput(
 
 
 def tuning_wall_time(config: dict, workers: int = 2, name: str = "asmc") -> dict[str, float]:
-    """Wall time of a 512-simulation tuning of one controller (tune.py's defaults: 32 trials ×
-    8 training samples × 2 gaits of 3.3 s, then 2 × 8 held-out 10 s runs)."""
+    """Wall time of a 512-simulation tuning of one controller.
+
+    tune.py's defaults: 32 trials × 8 training samples × 2 gaits of 3.3 s, then the rule and the
+    tuned gains on 2 × 8 held-out 10 s runs.
+    """
     from exopin.study import open_backend
     from exopin.tuning import TuningSettings, tune_controller
 
@@ -266,7 +276,12 @@ def tuning_wall_time(config: dict, workers: int = 2, name: str = "asmc") -> dict
         start = time.perf_counter()
         tuning = tune_controller(name, config, settings, backend=backend)
         wall = time.perf_counter() - start
-    return {"controller": name, "simulations": tuning.simulations, "wall_s": wall, "workers": workers}
+    return {
+        "controller": name,
+        "simulations": tuning.simulations,
+        "wall_s": wall,
+        "workers": workers,
+    }
 
 
 def _verdict(value: float | None, bound: float) -> str:
@@ -275,7 +290,9 @@ def _verdict(value: float | None, bound: float) -> str:
     return "met" if value <= bound else f"**missed** ({value / bound:.1f}× the bound)"
 
 
-def performance_markdown(result: Mapping[str, Any], targets: Mapping[str, float], command: str) -> str:
+def performance_markdown(
+    result: Mapping[str, Any], targets: Mapping[str, float], command: str
+) -> str:
     """The README's performance table from one run of ``scripts/benchmark.py`` (its JSON)."""
     batch = result["batch"]
     ratio = batch["per_world_ratio"]

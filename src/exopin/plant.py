@@ -120,7 +120,7 @@ class Plant:
 
     @classmethod
     def stack(cls, plants: Sequence[Plant]) -> Plant:
-        """One plant that integrates ``plants`` (their models may differ: B sampled plants) together.
+        """One plant that integrates ``plants`` together (their models may differ: B plants).
 
         Every member must share the step, the substeps, the joint structure (nq, nv, the
         actuated joints) and whether it has springs or friction; the effort limits, springs and

@@ -110,7 +110,7 @@ class World:
 
 
 def run(world: World, controller: Controller) -> RunLog:
-    """Simulate one controller in ``world`` and return its log: the batch of one of :func:`run_batch`.
+    """Simulate one controller in ``world`` and return its log (a batch of one of run_batch).
 
     Raises:
         SimulationDiverged: the state became non-finite or left ``‖θ‖ < divergence_limit``; the
@@ -405,9 +405,7 @@ class _Batch:
                 extra[b].update(
                     {key: np.ascontiguousarray(a[:, b - rows.start]) for key, a in logs.items()}
                 )
-        events = (
-            [[] for _ in range(B)] if supervisor is None else _events_per_run(supervisor, B)
-        )
+        events = [[] for _ in range(B)] if supervisor is None else _events_per_run(supervisor, B)
         return [
             outcome[b] if outcome[b] is not None else self._log(b, log, extra[b], events[b], wall)
             for b in range(B)

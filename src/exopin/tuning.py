@@ -38,10 +38,10 @@ from typing import Any
 
 from exopin.config import require
 from exopin.errors import ConfigError
+from exopin.resources import DEFAULT_BATCH, check_batch
 from exopin.scenario.gains import ABSOLUTE_KEYS
 from exopin.study.executor import Backend, InlineBackend
 from exopin.study.objective import Objective
-from exopin.resources import DEFAULT_BATCH, check_batch
 from exopin.study.runs import RunResult, balanced_batch, batches, evaluate_batch
 from exopin.study.sampling import Sample, draw_samples
 from exopin.study.study import impedance_tables, run_specs, validate

@@ -23,8 +23,11 @@ __all__ = ["MixedBatch", "kind", "stack_controllers"]
 
 
 def kind(controller: Controller) -> tuple[object, ...]:
-    """What must agree for controllers to stack: the class; for an impedance wrapper also the
-    kind of impedance, whether it has an energy tank, and its inner controller's kind."""
+    """What must agree for controllers to stack.
+
+    The class; for an impedance wrapper also the kind of impedance, whether it has an energy
+    tank, and its inner controller's kind.
+    """
     if isinstance(controller, ImpedanceController):
         tank = controller.tank is not None
         return (type(controller), type(controller.impedance), tank, *kind(controller.inner))
@@ -97,7 +100,7 @@ class MixedBatch(Controller):
         self._m = m
 
     def step(self, m: Measurement) -> np.ndarray:
-        """Each group's torque on its rows, (B, n). An impedance group rewrites its reference rows."""
+        """Each group's torque on its rows, (B, n) (an impedance group rewrites its θ_r rows)."""
         if m is not self._m:
             self._bind(m)
         tau, t = self._tau, m.t

@@ -245,8 +245,10 @@ def evaluate_batch(specs: Sequence[RunSpec]) -> list[RunResult]:
 
 
 def balanced_batch(size: int, runs: int, workers: int) -> int:
-    """The batch size to use: at most ``size``, and small enough that every worker gets work
-    (``runs`` split over ``workers``); the results do not depend on it."""
+    """The batch size to use: at most ``size``, and small enough that every worker gets work.
+
+    ``runs`` are split over ``workers``; the results do not depend on the size.
+    """
     return max(1, min(int(size), math.ceil(max(int(runs), 1) / max(int(workers), 1))))
 
 
