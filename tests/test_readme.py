@@ -466,7 +466,14 @@ def _inputs() -> dict[str, tuple[str, Any]]:
         for m, c, k in zip(*DEFAULT_SCHEDULES[rule][1:], strict=True)
     ]
     realism = _safety_report_realism()
+    from exopin.experiment import DEFAULT_COMPARISON_BATCH
+
     return {
+        "--batch`, default 32": ("exopin.resources.DEFAULT_BATCH", resources.DEFAULT_BATCH == 32),
+        "`--batch 7`": (
+            "exopin.experiment.DEFAULT_COMPARISON_BATCH",
+            DEFAULT_COMPARISON_BATCH == 7,
+        ),
         "1 kHz": ("1 / [scenario] control_dt", config["scenario"]["control_dt"] == 1e-3),
         "17-bit": ("[noise] encoder_counts = 2^17", config["noise"]["encoder_counts"] == 2**17),
         "ω_c = 25 rad/s": ("exopin.scenario.gains.OMEGA_C", OMEGA_C == 25.0),

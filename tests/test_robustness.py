@@ -217,7 +217,10 @@ class _Interrupted(Exception):
 
 
 class _StopAfter(InlineBackend):
-    """An inline backend interrupted after ``k`` runs (as by Ctrl-C)."""
+    """An inline backend interrupted after ``k`` items (as by Ctrl-C).
+
+    With ``batch=1`` an item is a run; with a larger batch, a batch of runs.
+    """
 
     def __init__(self, k):
         self.k = k
@@ -232,7 +235,7 @@ class _StopAfter(InlineBackend):
 def test_interrupted_study_resumes_and_other_study_is_refused(base, tmp_path):
     study = tiny(base)
     with pytest.raises(_Interrupted):
-        run_study(study, tmp_path, backend=_StopAfter(3))
+        run_study(study, tmp_path, backend=_StopAfter(3), batch=1)
     journal = tmp_path / "runs.jsonl"
     # 1 + 3: the journal's first line records the study's inputs (issue 19), then one per run.
     assert len(journal.read_text().splitlines()) == 1 + 3
@@ -253,6 +256,17 @@ def test_interrupted_study_resumes_and_other_study_is_refused(base, tmp_path):
     other = load_config(None, {"scenario.duration": 0.5, "scenario.uncertainty": 0.1})
     with pytest.raises(ConfigError, match="scenario.uncertainty 0.2 → 0.1"):
         run_study(tiny(other), tmp_path)
+
+
+def test_a_study_interrupted_between_batches_keeps_each_finished_batchs_runs(base, tmp_path):
+    study = tiny(base, samples=4)  # 4 samples × 2 controllers: batches of 2 of one controller
+    with pytest.raises(_Interrupted):
+        run_study(study, tmp_path, backend=_StopAfter(1), batch=2)
+    lines = (tmp_path / "runs.jsonl").read_text().splitlines()
+    assert len(lines) == 1 + 2  # the inputs, then the two runs of the one finished batch
+    resumed = run_study(study, tmp_path, batch=2)
+    fresh = run_study(study, tmp_path / "fresh", batch=3)
+    assert samples_csv(resumed) == samples_csv(fresh)
 
 
 def test_divergence_is_a_result(base, tmp_path):

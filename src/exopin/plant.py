@@ -158,6 +158,7 @@ class Plant:
         out.batch = len(plants)
         out.models = [p.model for p in plants]
         out.datas = [p.model.createData() for p in plants]
+        out._data0 = out.datas[0]
         out.effort_limit = np.stack([p.effort_limit for p in plants])
         out._neg_limit = -out.effort_limit
         if first._spring is not None:
@@ -187,6 +188,8 @@ class Plant:
         """
         aba = pin.aba
         if self._all_active:
+            if self.batch == 1:  # one call, no list: the single run's path
+                return aba(self.model, self._data0, q[0], v[0], tau[0])[None]
             return np.array(
                 [aba(*args) for args in zip(self.models, self.datas, q, v, tau, strict=True)]
             )

@@ -71,6 +71,7 @@ README_BLOCKS = (
     "viz/safety_realism.md",
     "viz/safety_energy.md",
     "viz/safety_effort.md",
+    "viz/performance.md",
 )
 #: The gallery's manifest of where each of its files came from (:func:`record_provenance`).
 MANIFEST = "provenance.json"
@@ -96,6 +97,7 @@ REGENERATE = (
         "--gallery viz",
     ),
     ("impedance_benchmark.md", "python scripts/design_impedance.py --benchmark --gallery viz"),
+    ("performance.md", "python scripts/benchmark.py --json results/benchmark.json --gallery viz"),
     (
         "impedance_experiment.md",
         "python scripts/impedance_experiment.py --seed 0 --samples 2000 --gallery viz",

@@ -341,7 +341,7 @@ class _Batch:
             if log_passive is not None:
                 log_passive[k] = plant.q[:, passive_index]
             norm2 = np.add.reduce(q * q, axis=-1)
-            if not np.all(norm2 < limit2):  # also catches NaN: a comparison with NaN is False
+            if not (norm2 < limit2).all():  # also catches NaN: a comparison with NaN is False
                 self._diverged(~(norm2 < limit2) & running, outcome, running, k, q)
                 if not running.any():
                     break
