@@ -65,8 +65,9 @@ def main(argv=None) -> int:
     p.add_argument(
         "--study-samples",
         type=int,
-        default=8,
-        help="samples of the timed robustness study (default 8: 112 runs of 10 s)",
+        default=100,
+        help="samples of the timed robustness study (default 100: the 1,400 runs of 10 s the "
+        "target is set for)",
     )
     p.add_argument("--quick", action="store_true", help="skip the study, tuning, design, paper")
     p.add_argument("--skip-paper", action="store_true", help="skip the paper-reproduction timing")

@@ -782,6 +782,7 @@ def write_report(path: Path, before_dir: Path | None, after_dir: Path | None) ->
     ]
     details: list[str] = []
     not_run: list[str] = []
+    outdated: list[str] = []
     for module in order:
         b, a = before.get(module), after.get(module)
         if b is None and a is None:
@@ -804,8 +805,15 @@ def write_report(path: Path, before_dir: Path | None, after_dir: Path | None) ->
         if a is not None:
             score = f"{100 * a['killed'] / max(1, a['run'] - n_equivalent):.0f} %"
         changed = b is not None and a is not None and b["source_sha256"] != a["source_sha256"]
+        current = ROOT / ref["file"]
+        if (
+            current.is_file()
+            and ref["source_sha256"] != hashlib.sha256(current.read_text().encode()).hexdigest()
+        ):
+            outdated.append(module)
         rows.append(
-            f"| `{module}`{' (source changed)' if changed else ''} | "
+            f"| `{module}`{' (source changed)' if changed else ''}"
+            f"{' (measured on an earlier source)' if module in outdated else ''} | "
             f"{ref['run']} / {ref['total_mutants']} | {killed(b)} | {killed(a)} | "
             f"{n_equivalent} | {n_other} | {score} |"
         )
@@ -841,6 +849,16 @@ def write_report(path: Path, before_dir: Path | None, after_dir: Path | None) ->
             *rows,
             "",
             f"Not run yet: {', '.join(not_run)}." if not_run else "",
+            "",
+            (
+                "Measured on an earlier source than the current one (the module changed since "
+                "its after run; its tests still pass, but new mutants may survive): "
+                + ", ".join(f"`{m}`" for m in outdated)
+                + ". Re-run one with `python tools/mutation.py --module NAME --json "
+                "docs/mutation/after/NAME.json --max 40`."
+            )
+            if outdated
+            else "",
             "",
             "## Survivors after, with why" if details else "",
             *details,

@@ -44,6 +44,20 @@ def median_time(fn: Callable[[], Any], repeats: int = 5) -> float:
     return statistics.median(times)
 
 
+def min_time(fn: Callable[[], Any], repeats: int = 5) -> float:
+    """Smallest wall time [s] of ``repeats`` calls of ``fn``.
+
+    What the code costs when nothing else on the machine interrupts it; the median moves with
+    the load of a shared machine.
+    """
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - start)
+    return min(times)
+
+
 def bare_loop(world: World, kp: float = 625.0, kv: float = 50.0) -> np.ndarray:
     """The reference loop: PD plus gravity on the true model, ABA and RK4 at the control period.
 
@@ -161,8 +175,8 @@ def batch_costs(
     """Wall seconds per world and simulated second of batches of ``sizes`` runs, and the bare loop.
 
     Each batch holds different sampled worlds (the robustness study's samples); the bare loop
-    (:func:`bare_loop`) is timed in the same process on the first world, between the batches, so
-    that a change of the machine's load shows in both. Also the single run (:func:`run`).
+    (:func:`bare_loop`) and the single run (:func:`run`) are timed in the same process on the
+    first world, interleaved with the batches, each the minimum over ``repeats`` rounds.
 
     Returns:
         ``bare`` and ``single`` [s per simulated s], ``per_world`` {B: s per world and simulated
@@ -177,14 +191,15 @@ def batch_costs(
     worlds, controllers = sampled_worlds(config, max(sizes), name)
     bare_loop(worlds[0])  # warm-up: first calls into Pinocchio, BLAS and the allocator
     run_batch(worlds[:2], controllers[:2])
-    bare = [median_time(lambda: bare_loop(worlds[0]), repeats) / duration]
-    single = median_time(lambda: run(worlds[0], controllers[0]), repeats) / duration
-    per_world = {}
-    for size in sizes:
-        wall = median_time(lambda s=size: run_batch(worlds[:s], controllers[:s]), repeats)
-        per_world[size] = wall / duration / size
-        bare.append(median_time(lambda: bare_loop(worlds[0]), repeats) / duration)
-    bare_s = statistics.median(bare)
+    bare, single, per_world = [], [], {size: [] for size in sizes}
+    for _ in range(repeats):  # interleaved, so that a change of the machine's load shows in all
+        bare.append(min_time(lambda: bare_loop(worlds[0]), 2) / duration)
+        single.append(min_time(lambda: run(worlds[0], controllers[0]), 2) / duration)
+        for size in sizes:
+            wall = min_time(lambda s=size: run_batch(worlds[:s], controllers[:s]), 1)
+            per_world[size].append(wall / duration / size)
+    bare_s, single = min(bare), min(single)
+    per_world = {size: min(values) for size, values in per_world.items()}
     tracemalloc.start()
     run_batch(worlds[:8], controllers[:8])
     peak = tracemalloc.get_traced_memory()[1]
@@ -194,6 +209,7 @@ def batch_costs(
         "duration_s": duration,
         "bare": bare_s,
         "bare_samples": bare,
+        "repeats": repeats,
         "single": single,
         "single_ratio": single / bare_s,
         "per_world": per_world,
@@ -301,9 +317,6 @@ def performance_markdown(
     one = study.get(1) or study.get("1")
     paper = result.get("paper_reproduction_s")
     tuning = result.get("tuning")
-    full_study = None
-    if two:  # the 1,400-run study at the measured throughput (its runs are 10 s each)
-        full_study = 100 * 7 * 2 * 10.0 / two["throughput"]
     load = result["machine"]
     lines = [
         f"Measured by `{command}` (Python {load['python']}, {load['cpus']} CPUs; load average "
@@ -326,16 +339,17 @@ def performance_markdown(
             f"{batch['per_world'][size]:.5f} s = {ratio[size]:.3f}× bare | {cell} |"
         )
     if one and two:
+        runs = result["study_samples"] * 7 * 2
         lines.append(
-            f"| robustness study throughput ({result['study_samples']} samples × 7 controllers "
-            f"× 2 gaits × 10 s), simulated s per wall s | 1 worker {one['throughput']:.1f}, "
+            f"| robustness study ({result['study_samples']} samples × 7 controllers × 2 gaits × "
+            f"10 s = {runs} runs), simulated s per wall s | 1 worker {one['throughput']:.1f}, "
             f"2 workers {two['throughput']:.1f} | |"
         )
-        lines.append(
-            f"| the 1,400-run study (100 samples) at that throughput, 2 workers | "
-            f"{full_study:.0f} s | ≤ {targets['study_s']:g} s: "
-            f"{_verdict(full_study, targets['study_s'])} |"
-        )
+        if result["study_samples"] == 100:
+            lines.append(
+                f"| the 1,400-run study on 2 workers | {two['wall_s']:.0f} s | "
+                f"≤ {targets['study_s']:g} s: {_verdict(two['wall_s'], targets['study_s'])} |"
+            )
     if tuning:
         lines.append(
             f"| tuning of {tuning['controller']}: {tuning['simulations']} training simulations "
@@ -348,7 +362,14 @@ def performance_markdown(
             f"≤ {targets['paper_s']:g} s: {_verdict(paper, targets['paper_s'])} |"
         )
     aba = result["aba_us"]
+    floor = 4 * aba["loop_of_aba_us"] * 1e-6 / (batch["bare"] / 1000.0)
     lines += [
+        "",
+        f"The plant alone sets a floor for a batch: four ABA calls per run and tick (RK4), "
+        f"{aba['loop_of_aba_us']:.2f} µs each from Python on each run's own model, are "
+        f"{4 * aba['loop_of_aba_us']:.1f} µs = {floor:.2f}× the bare loop's tick (which makes "
+        "the same four calls on one model plus its PD law), so a batched loop cannot reach "
+        "0.25× with one `pinocchio.aba` per run.",
         "",
         f"One ABA of 64 different sampled plants costs {aba['loop_of_aba_us']:.2f} µs per plant "
         "as a loop of `pinocchio.aba` over their models; `pinocchio.abaInParallel` takes one "

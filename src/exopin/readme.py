@@ -58,7 +58,6 @@ README_BLOCKS = (
     "viz/paper_second.md",
     "viz/table2.md",
     "viz/paper_verdicts.md",
-    "viz/verdicts_statistical.md",
     "viz/robustness_natural.md",
     "viz/robustness_second.md",
     "viz/robustness_verdicts.md",

@@ -65,6 +65,14 @@ TICK_S = 6e-5
 SUBSTEP_S = 2.5e-5
 #: Seconds to build one run's world and controller [s].
 RUN_OVERHEAD_S = 0.3
+#: In a batch, per run and tick: the part of a tick that does not shrink with the batch (the plant's
+#: four ABA calls, one per run, and what is per run in the stages), per plant substep and per
+#: control tick [s]; the rest (TICK_S, SUBSTEP_S) is paid once per batch. Measured with
+#: ``python scripts/benchmark.py`` (a 1,400-run study: 13 µs per run and tick on one worker).
+BATCH_SUBSTEP_S = 8e-6
+BATCH_TICK_S = 3e-6
+#: Seconds to build one run of a batch (the batch's impedance and robot are shared) [s].
+BATCH_RUN_OVERHEAD_S = 0.03
 #: Work estimated longer than this gets a warning [s].
 LONG_WORK_S = 600.0
 #: Runs per batch of a study by default (``--batch``): chosen by measurement
@@ -136,6 +144,14 @@ class RunSize:
     def seconds(self) -> float:
         """Estimated wall time of one run [s]."""
         return RUN_OVERHEAD_S + self.steps * (TICK_S + self.substeps * SUBSTEP_S)
+
+    def seconds_in_batch(self, batch: int) -> float:
+        """Estimated wall time of one run of a batch of ``batch`` runs [s] (1: :attr:`seconds`)."""
+        if batch <= 1:
+            return self.seconds
+        tick = TICK_S / batch + BATCH_TICK_S
+        substep = SUBSTEP_S / batch + BATCH_SUBSTEP_S
+        return BATCH_RUN_OVERHEAD_S + self.steps * (tick + self.substeps * substep)
 
 
 def _number(value: Any, default: float) -> float:
@@ -282,7 +298,8 @@ def check_work(
                 f"({runs} runs), more than {why}: {_what_to_change(size)}, or run fewer "
                 f"controllers (or set {MEMORY_ENV} to allow more)"
             )
-    seconds = math.ceil(runs / parallel) * size.seconds
+    each = max(1, min(int(batch), math.ceil(runs / parallel)))  # as run_study balances them
+    seconds = math.ceil(runs / parallel) * size.seconds_in_batch(each)
     detail = (
         f"{runs} run(s) of {size.steps:.4g} ticks × {size.substeps:.4g} plant substep(s) on "
         f"{parallel} worker(s)"
