@@ -544,9 +544,19 @@ def test_headless_chromium_renders_the_leg_large_from_the_side(tmp_path, leg):
     # The drawing (pelvis, leg, ghosts, joint spheres) is one blob once thin lines and text
     # are opened away. Seen from the side it stands 380-400 px of 600 here; with Meshcat's
     # default camera, from the front and far, 170 px.
+    # The page's fixed overlays, the legend (rows 30-77 here) and the controller's title (rows
+    # 90-116), sit above row 120; the legend's box can outweigh a piece of the leg when the pose
+    # splits the drawing at a joint, so the drawing is the union of the blobs of at least
+    # 2000 px (the smallest leg piece seen: 6354 px) below the overlays.
     solid = ndimage.binary_opening(changed, structure=np.ones((7, 7)))
     blobs, _ = ndimage.label(solid)
-    largest = np.argmax(np.bincount(blobs.ravel())[1:]) + 1
-    rows, cols = ndimage.find_objects(blobs)[largest - 1]
-    # measured 398 and 409 px: above 300 px tells a side view from the far front view (170 px)
-    assert rows.stop - rows.start > 0.5 * shot.shape[0], f"drawing {rows} of 600 rows"
+    sizes = np.bincount(blobs.ravel())
+    spans = [
+        rows
+        for k, (rows, _) in enumerate(ndimage.find_objects(blobs), 1)
+        if sizes[k] >= 2000 and rows.start >= 120
+    ]
+    assert spans, "no drawing below the page's overlays"
+    top, bottom = min(r.start for r in spans), max(r.stop for r in spans)
+    # measured 391-398 px: above 300 px tells a side view from the far front view (170 px)
+    assert bottom - top > 0.5 * shot.shape[0], f"drawing rows {top}-{bottom} of 600"
