@@ -96,6 +96,10 @@ def main(argv=None) -> int:
             batch=args.batch,
             progress=lambda name: (bar.set_postfix_str(name), bar.update()),
         )
+    if args.gallery and not args.no_plots:  # Fig 4 is not compared by CI: its source is recorded
+        from exopin.readme import provenance, record_provenance
+
+        record_provenance(args.gallery, ["fig4_observer.png"], provenance(sys.argv))
     for trajectory in TRAJECTORIES:  # every safety stop, and what it does to the metrics
         results = json.loads((Path(args.out) / trajectory / "metrics.json").read_text())
         for line in stop_lines(results, label=trajectory):

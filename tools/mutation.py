@@ -86,33 +86,52 @@ ROOT = Path(__file__).resolve().parents[1]
 #: module → the test files that exercise it (a run is minutes, not hours). The module's
 #: ``tests/test_science_<short name>.py`` is added when it exists.
 DEFAULT_TESTS: dict[str, list[str]] = {
-    "exopin.controllers.asmc": ["tests/test_controllers.py"],
-    "exopin.observer": ["tests/test_observer.py", "tests/test_safety.py"],
-    "exopin.controllers.smc": ["tests/test_controllers.py"],
-    "exopin.controllers.ctc": ["tests/test_controllers.py", "tests/test_simulation.py"],
+    "exopin.controllers.asmc": ["tests/test_controllers.py", "tests/test_batch_controllers.py"],
+    "exopin.observer": [
+        "tests/test_observer.py",
+        "tests/test_safety.py",
+        "tests/test_batch_impedance_observer.py",
+    ],
+    "exopin.controllers.smc": ["tests/test_controllers.py", "tests/test_batch_controllers.py"],
+    "exopin.controllers.ctc": [
+        "tests/test_controllers.py",
+        "tests/test_simulation.py",
+        "tests/test_batch_controllers.py",
+    ],
     "exopin.controllers.impedance": [
         "tests/test_controllers.py",
         "tests/test_impedance_certificate.py",
         "tests/test_impedance_conditions.py",
         "tests/test_energy.py",
+        "tests/test_batch_impedance_observer.py",
     ],
     "exopin.metrics": [
         "tests/test_simulation.py",
         "tests/test_safety.py",
         "tests/test_stop_reporting.py",
     ],
-    "exopin.plant": ["tests/test_plant.py", "tests/test_observer.py", "tests/test_actuator.py"],
+    "exopin.plant": [
+        "tests/test_plant.py",
+        "tests/test_observer.py",
+        "tests/test_actuator.py",
+        "tests/test_batch_loop.py",
+    ],
     "exopin.simulation": [
         "tests/test_simulation.py",
         "tests/test_actuator.py",
         "tests/test_safety.py",
+        "tests/test_batch_loop.py",
     ],
     "exopin.uncertainty": ["tests/test_uncertainty.py"],
-    "exopin.safety": ["tests/test_safety.py", "tests/test_stop_reporting.py"],
-    "exopin.patient": ["tests/test_patient.py"],
+    "exopin.safety": [
+        "tests/test_safety.py",
+        "tests/test_stop_reporting.py",
+        "tests/test_batch_safety_patient.py",
+    ],
+    "exopin.patient": ["tests/test_patient.py", "tests/test_batch_safety_patient.py"],
     "exopin.impedance.conditions": ["tests/test_impedance_conditions.py"],
     "exopin.impedance.certificate": ["tests/test_impedance_certificate.py"],
-    "exopin.controllers.astsm": ["tests/test_controllers.py"],
+    "exopin.controllers.astsm": ["tests/test_controllers.py", "tests/test_batch_controllers.py"],
 }
 
 #: Mutants that cannot change behaviour, by module, keyed by :attr:`Mutant.key`, with why.
