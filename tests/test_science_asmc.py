@@ -107,6 +107,9 @@ def test_saturated_boundary_layer():
 def test_lambda_scale_multiplies_only_the_switching_term():
     _, tau = first_step(Lambda_scale=(0.5, 1.0))
     np.testing.assert_allclose(tau, [-(1.92 + 0.5 * 421), -(3.84 + 421)], rtol=REL)
+    # every κ_j below 1 (a light robot's every joint): each still scales its own switching term
+    _, tau = first_step(Lambda_scale=(0.5, 0.25))
+    np.testing.assert_allclose(tau, [-(1.92 + 0.5 * 421), -(3.84 + 0.25 * 421)], rtol=REL)
 
 
 def test_sliding_integral_advances_by_forward_euler_of_eq9():

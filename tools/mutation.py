@@ -137,6 +137,13 @@ DEFAULT_TESTS: dict[str, list[str]] = {
 #: Mutants that cannot change behaviour, by module, keyed by :attr:`Mutant.key`, with why.
 #: Survivors that are not equivalent but accepted for now, by module and key, with why.
 ACCEPTED: dict[str, dict[str, str]] = {
+    "exopin.controllers.asmc": {
+        "_NORM_FLOOR = 1e-150 ## const 1e-150->2e-150@14": (
+            "the floor that makes u/‖u‖ := 0 at u = 0 without a branch: it changes the integral's "
+            "increment only for 0 < ‖u‖ < 2e-150 rad (rad/s), where the increment is below "
+            "1e-150 either way"
+        ),
+    },
     "exopin.impedance.certificate": {
         "alphas = np.logspace(-2, 3, 41) if alphas is None else np.asarray(alphas, dtype=float) "
         "## const 3->6@29": (
