@@ -1,4 +1,5 @@
-"""Batches of the joint-space controllers ASMC, SMC, CTC and ASTSM (BATCH_SPEC rule 7).
+"""Batches of the joint-space controllers ASMC, SMC, CTC and ASTSM (the batch protocol of
+exopin.controllers.base.Controller).
 
 For each controller, seeded random measurements over 120 ticks drive
 

@@ -1,6 +1,7 @@
 """Batches of the impedance outer loop (IMP-X), its energy tank and the extended state observer.
 
-Per component (BATCH_SPEC rule 7): (a) a stacked batch of B = 5 members with different per-run
+Per component (the batch protocol of exopin.controllers.base.Controller): (a) a stacked batch of B
+= 5 members with different per-run
 parameters against each member alone as ``stack([m])``, bit for bit, on every output and state at
 every tick; (b) ``stack([m])`` against the member built directly ((n,) arrays), bit for bit;
 (c) a NaN (or inf) row leaves the other rows unchanged; (d) ``stack`` refuses members that differ
@@ -511,6 +512,7 @@ def test_observer_batch_rows_are_the_runs_alone_and_the_run_built_directly():
     y, tau, q0, qd0 = _observer_inputs(10, B)
     stacked = ExtendedStateObserver.stack(members)
     assert stacked.batch == B and stacked.beta3.shape == (B, N) and members[0].batch is None
+    assert stacked.n == N != B  # the joint count, not the batch size
     batched = _drive_observer(stacked, y, tau, q0, qd0)
     assert batched.shape == (len(y), 3, B, N)
     assert not np.array_equal(batched[:, :, 0], batched[:, :, 1])

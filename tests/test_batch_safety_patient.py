@@ -1,6 +1,7 @@
 """Batches of the loop's non-controller components: supervisor, patients, actuator, shaping.
 
-For each component (BATCH_SPEC rule 7): (a) a stacked batch of members with different per-run
+For each component (the batch protocol of exopin.controllers.base.Controller): (a) a stacked batch
+of members with different per-run
 parameters against each member alone as ``stack([m])``, bit for bit, every tick; (b) the stacked
 batch of one against the unstacked member on (n,) arrays, bit for bit; (c) a NaN row leaves the
 other rows alone; (d) ``stack`` refuses what is not per run with a ConfigError; (e) the batched
