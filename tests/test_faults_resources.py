@@ -116,6 +116,23 @@ def test_fewer_than_one_worker_is_refused(tmp_path, script, workers):
     assert_refused(result, f"--workers must be at least 1, got {workers}", {out: {}})
 
 
+@pytest.mark.parametrize("batch", ["0", "-2"])
+@pytest.mark.parametrize(
+    "script", ["simulate.py", "robustness.py", "reproduce_paper.py", "tune.py"]
+)
+def test_a_batch_below_one_run_is_refused_before_any_work(tmp_path, script, batch):
+    out = tmp_path / ("out.toml" if script == "tune.py" else "out")
+    extra = {
+        "robustness.py": ("--samples", "1", "--trajectory", "natural", *TINY),
+        "simulate.py": TINY,
+        "reproduce_paper.py": ("--duration", "3"),
+        "tune.py": ("--trials", "1", "--train-samples", "1", "--test-samples", "1"),
+    }[script]
+    result = run_script(script, *extra, "--batch", batch, "--out", out, cwd=tmp_path)
+    assert_refused(result, f"--batch must be at least 1, got {batch}", {out: {}})
+    assert "runs:" not in result.stderr  # refused before any progress bar
+
+
 def test_workers_are_capped_at_the_cores_and_the_work():
     from exopin.experiment import worker_pool
 
