@@ -84,3 +84,10 @@ def test_no_energy_dissipated_before_the_first_tick():
     assert ctrl.dissipated == 0.0
     ctrl.reset(0.001)
     assert ctrl.dissipated == 0.0
+
+
+def test_a_batch_keeps_the_name_its_members_share():
+    members = [
+        ImpedanceController(Zero(2), FixedImpedance(SPD, SPD, SPD), name="mine") for _ in range(2)
+    ]
+    assert ImpedanceController.stack(members).name == "mine"

@@ -174,3 +174,9 @@ def test_spastic_defaults():
     # B_s = (0, 3, 5) N·m·s/rad, θ̇_th = 1 rad/s: at θ̇ = 2 rad/s → −B_s·(2 − 1) = (0, −3, −5).
     got = SpasticPatient().torque(0.0, np.zeros(3), np.full(3, 2.0))
     np.testing.assert_allclose(got, [0.0, -3.0, -5.0], rtol=0, atol=TOL)
+
+
+def test_a_passive_patient_defaults_to_the_shipped_legs_three_joints_and_pushes_nothing():
+    patient = PassivePatient()
+    assert patient.n == 3  # the shipped 3-DOF leg
+    np.testing.assert_array_equal(patient.torque(0.0, np.ones(3), np.ones(3)), np.zeros(3))

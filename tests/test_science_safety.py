@@ -128,3 +128,52 @@ def test_the_damping_cap_warns_when_only_some_joints_are_capped():
         )  # fmt: skip
         sup.reset(DT)
     np.testing.assert_allclose(sup.damping_applied, [0.5, 20.0], rtol=1e-12)  # 3 float products
+
+
+def test_a_zero_interaction_time_stops_at_the_first_tick_over_the_limit_and_not_before():
+    """t_e = 0 holds for one tick (N = max(1, ⌈0⌉) = 1): a saturated command with no interaction
+    at all starts the supervisor's counting, yet no interaction stop may come of it."""
+    commands = np.full((50, 1), LIMIT)  # saturated from tick 0: the counting path runs
+    sup = _supervisor(tau_e_limit=30.0, tau_e_time=0.0, saturation_time=1.0, saturation_window=1.0)
+    assert _first_stop(sup, 1, commands=commands) is None
+    tau_e = np.zeros((50, 1))
+    tau_e[20] = 31.0
+    sup = _supervisor(tau_e_limit=30.0, tau_e_time=0.0)
+    assert _first_stop(sup, 1, tau_e=tau_e) == 20 and sup.events[0].kind == "interaction"
+
+
+def test_a_command_exactly_at_a_sub_newton_metre_limit_counts_as_saturated():
+    """An effort limit of 0.5 N·m (a small drive) and a command held exactly at it: saturated
+    from tick 0, so with t_sat = 0.2 s (N = 200) the stop comes at tick 199."""
+    commands = np.full((400, 1), 0.5)
+    sup = _supervisor(effort_limit=0.5, saturation_window=0.2)
+    assert _first_stop(sup, 1, commands=commands) == 199
+
+
+def test_a_chattering_window_shorter_than_ten_ticks_still_watches_in_one_tick_blocks():
+    """t_c = 2 ms: a tenth of it rounds to 0 ticks, so the blocks are one tick (at least one)
+    and the window spans 10 ticks = 0.01 s; with c = 100 the threshold is c·L·0.01 s = 10 N·m of
+    Σ|Δτ|, and a command swinging between ±L every tick adds 2L = 20 N·m a tick: it stops."""
+    commands = LIMIT * (-1.0) ** np.arange(100)[:, None]
+    sup = _supervisor(chattering_limit=100.0, chattering_window=0.002, saturation_time=np.inf)
+    stop = _first_stop(sup, 1, commands=commands)
+    assert stop is not None and sup.events[0].kind == "chattering"
+
+
+def test_the_chattering_window_forgets_a_burst_once_it_has_slid_past():
+    """Blocks of 20 ticks, a window of 10 blocks (t_c = 0.2 s); the threshold is c·L·t_c =
+    100·10·0.2 = 200 N·m of Σ|Δτ|. Two bursts of 6 flips between ±L (Σ|Δτ| = 6·20 = 120 N·m
+    each, below 200 alone) 400 ticks (20 blocks) apart: the window never holds both, so nothing
+    stops; the same bursts 100 ticks apart (inside one window: 240 N·m) do stop."""
+
+    def bursts(gap):
+        c = np.zeros((700, 1))
+        for start in (5, 5 + gap):
+            c[start : start + 6] = LIMIT * (-1.0) ** np.arange(6)[:, None]
+        return c
+
+    options = {"chattering_limit": 100.0, "chattering_window": 0.2, "saturation_time": np.inf}
+    assert _first_stop(_supervisor(**options), 1, commands=bursts(400)) is None
+    sup = _supervisor(**options)
+    assert _first_stop(sup, 1, commands=bursts(100)) is not None
+    assert sup.events[0].kind == "chattering"

@@ -266,6 +266,39 @@ EQUIVALENT: dict[str, dict[str, str]] = {
     },
 }
 
+#: Equivalent mutants of the batched code (the re-run on it), by module.
+_BATCHED: dict[str, dict[str, str]] = {
+    "exopin.patient": {
+        "self._qdh = np.zeros((0, n)) ## const 0->1@30": (
+            "overwritten by prepare(), which the closed loop calls before torque_at"
+        ),
+        "new._r = np.zeros((0, new.batch, 1)) ## const 0->1@27": (
+            "replaced by the members' tables (when prepared) or by prepare() before torque_at"
+        ),
+    },
+    "exopin.controllers.impedance": {
+        "self._G = np.zeros((0, 3 * n, 3 * n)) ## const 3->6@31": "replaced at reset() for a fixed or tabulated impedance; a general callable never reads it",  # noqa: E501
+        'lengths = {getattr(m.impedance, "k", 1) for m in members} ## const 1->0@45': "the default only has to be the same for every member (a fixed impedance has no k): one value either way, so the same-k check passes alike",  # noqa: E501
+        "self._uses[:] = 0 ## const 0->1@24": "at the first tick xi = xi_dot = 0, so switching from triple 1 to the scheduled triple 0 costs dH = 0, which the tank always grants: the first tick uses triple 0",  # noqa: E501
+    },
+    "exopin.plant": {
+        "if np.any(b > 0.0) or np.any(c > 0.0): ## Gt->GtE@41": "with zero friction it selects the general RK4 path with zero friction terms: the same method (test_science_plant: both paths agree to rounding)",  # noqa: E501
+    },
+    "exopin.safety": {
+        "self._block_ring = 0 ## const 0->1@27": "every block sum starts at 0, so which slot of the ring is overwritten first does not change the window sum",  # noqa: E501
+        "self._block_index = -1  # the chattering watch ends with the controller's torque ## const -1->-0@32": "set when every run has stopped, and a stopped run's chattering threshold is inf: a watch that runs on cannot fire (speed only)",  # noqa: E501
+        "if i >= 0:  # the chattering watch: one copy per tick, the work once per block ## const 0->1@16": "the block index is -1 (off) or >= 1 (it restarts at 1 after each block), never 0",  # noqa: E501
+        "hit = (count_e >= hold_e).any(axis=-1) ## drop USub@43": "the counts are (B, n) in every batch (a run alone is a batch of one), so axis 1 is axis -1",  # noqa: E501
+    },
+    "exopin.simulation": {
+        "return all(present) ## all->any@11": "a mixed list raises just before, so present is all True or all False, where all and any agree",  # noqa: E501
+        "finite = np.isfinite(np.add.reduce(tau_cmd * tau_cmd, axis=-1)) ## drop USub@71": "the torques are (B, n) in the loop (a run alone is a batch of one), so axis 1 is axis -1",  # noqa: E501
+        "if B == 1 and (not events or isinstance(events[0], dict)): ## const 1->0@12": "the loop always stacks its supervisor, whose event_dicts() is one list per run: the flat-list branch is never taken",  # noqa: E501
+    },
+}
+for _module, _reasons in _BATCHED.items():
+    EQUIVALENT.setdefault(_module, {}).update(_reasons)
+
 _COPY_DIRS = ("src", "tests", "urdf", "configs", "scripts")
 _COPY_FILES = ("pyproject.toml", "README.md")
 
