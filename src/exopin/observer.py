@@ -256,15 +256,10 @@ class ExtendedStateObserver:
             ConfigError: an empty batch, a member that is not an ExtendedStateObserver (or is
                 itself stacked), or members that differ in the joint count or dt.
         """
-        members = list(members)
-        if not members:
-            raise ConfigError("a batch needs at least one member")
+        from exopin.controllers.base import check_members
+
+        members = check_members(members, cls, "batch observers of one class together")
         for member in members:
-            if type(member) is not cls:
-                raise ConfigError(
-                    f"a batch of {cls.__name__} cannot hold a {type(member).__name__}: batch "
-                    "observers of one class together"
-                )
             if member.batch is not None:
                 raise ConfigError("a stacked observer cannot be a member of a batch: stack runs")
         for attribute, what in (("n", "joint count n"), ("dt", "control period dt")):

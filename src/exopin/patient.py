@@ -101,16 +101,14 @@ def _batch_of(members: Sequence[Patient], cls: type) -> list[Patient]:
     Raises:
         ConfigError: an empty batch, a member of another patient model, or another joint count.
     """
-    members = list(members)
-    if not members:
-        raise ConfigError("a batch of patients needs at least one member")
-    for member in members:
-        if type(member) is not cls:
-            raise ConfigError(
-                f"a batch of {cls.__name__} cannot hold a {type(member).__name__}: the patient "
-                "model is not a per-run parameter; run different patient models in separate "
-                "batches"
-            )
+    from exopin.controllers.base import check_members
+
+    members = check_members(
+        members,
+        cls,
+        "the patient model is not a per-run parameter; run different patient models in "
+        "separate batches",
+    )
     counts = {m.n for m in members}
     if len(counts) > 1:
         raise ConfigError(

@@ -66,6 +66,19 @@ class Measurement:
             getattr(other, name)[:] = getattr(self, name)
         return other
 
+    def view(self, rows: int | slice) -> Measurement:
+        """A Measurement whose arrays are views of ``rows`` of this batch's (nothing copied).
+
+        An int gives a Measurement of one run, a slice one of a smaller batch; what a controller
+        writes into it (an impedance wrapper's θ_r) reaches this Measurement. ``t`` is copied:
+        set it on the view each tick.
+        """
+        other = Measurement.__new__(Measurement)
+        other.t = self.t
+        for name in self.__slots__[1:]:
+            setattr(other, name, getattr(self, name)[rows])
+        return other
+
     def row(self, b: int) -> Measurement:
         """Run b of a batch as a Measurement of one run (a copy)."""
         other = Measurement(self.q.shape[-1])
@@ -164,12 +177,7 @@ class RowByRow(Controller):
     def step(self, m: Measurement) -> np.ndarray:
         """Each member's torque on its row, (B, n)."""
         if m is not self._m:
-            self._views = []
-            for b in range(self.batch):
-                view = Measurement.__new__(Measurement)
-                for name in Measurement.__slots__[1:]:
-                    setattr(view, name, getattr(m, name)[b])
-                self._views.append(view)
+            self._views = [m.view(b) for b in range(self.batch)]
             self._tau = np.empty_like(m.q)
             self._m = m
         tau = self._tau
@@ -179,20 +187,26 @@ class RowByRow(Controller):
         return tau
 
 
-def check_members(members: Sequence[object], cls: type) -> list:
+def check_members(
+    members: Sequence[object], cls: type, hint: str = "batch runs of one class together"
+) -> list:
     """The members of a batch as a list: at least one, all of class ``cls``.
+
+    Args:
+        members: the batch's members.
+        cls: the class every member must have.
+        hint: what to do instead, in the message.
 
     Raises:
         ConfigError: an empty batch or a member of another class.
     """
     members = list(members)
     if not members:
-        raise ConfigError("a batch needs at least one member")
+        raise ConfigError(f"a batch of {cls.__name__} needs at least one member")
     for member in members:
         if type(member) is not cls:
             raise ConfigError(
-                f"a batch of {cls.__name__} cannot hold a {type(member).__name__}: batch runs of "
-                "one controller class together"
+                f"a batch of {cls.__name__} cannot hold a {type(member).__name__}: {hint}"
             )
     return members
 

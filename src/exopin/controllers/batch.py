@@ -90,12 +90,7 @@ class MixedBatch(Controller):
 
     def _bind(self, m: Measurement) -> None:
         """Give each group a Measurement whose arrays are views of its rows of ``m``."""
-        self._views = []
-        for s in self.slices:
-            view = Measurement.__new__(Measurement)
-            for name in Measurement.__slots__[1:]:
-                setattr(view, name, getattr(m, name)[s])
-            self._views.append(view)
+        self._views = [m.view(s) for s in self.slices]
         self._tau = np.empty_like(m.q)
         self._m = m
 
