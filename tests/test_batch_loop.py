@@ -160,7 +160,12 @@ def test_a_controller_without_stack_runs_row_by_row_in_a_batch():
     for b, config in enumerate(configs):
         alone = run(assemble_run(config, "ctc")[0], _Damper((200.0, 400.0)[b]))
         _assert_same_log(alone, logs[b], f"user controller {b}")
-    np.testing.assert_array_equal(logs[0].extra["e"], logs[0].q_r * 0 + logs[0].extra["e"])
+    # the logged signal is what the law used: τ = −K e − 0.1 K (θ̂̇ − θ̇_r), θ̂̇ the observer's ẑ2
+    # (no stop, so the logged command is the law's); rtol 1e-12: the same few float operations
+    log = logs[0]
+    assert not log.stops
+    law = -200.0 * log.extra["e"] - 20.0 * (log.z2 - log.qd_r)
+    np.testing.assert_allclose(log.tau_cmd, law, rtol=1e-12, atol=1e-12)
 
 
 def test_a_batch_refuses_worlds_of_another_structure():
