@@ -35,7 +35,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from exopin.cli import run, write_text_atomic
+from exopin.cli.common import run, write_text_atomic
 
 #: The targets of the performance issue: (what, ratio or seconds, bound).
 TARGETS = {
@@ -72,8 +72,8 @@ def main(argv=None) -> int:
     p.add_argument("--quick", action="store_true", help="skip the study, tuning, design, paper")
     p.add_argument("--skip-paper", action="store_true", help="skip the paper-reproduction timing")
     args = p.parse_args(argv)
-    from exopin.cli import check_output_dir, check_output_file
-    from exopin.config import require
+    from exopin.cli.common import check_output_dir, check_output_file
+    from exopin.io.config import require
 
     # Every value and output is checked before the measurements, not after them.
     require(args.duration > 0.0, f"--duration must be positive [s], got {args.duration}")
@@ -87,7 +87,7 @@ def main(argv=None) -> int:
         check_output_dir(args.gallery, create=False, option="--gallery")
         check_output_file(Path(args.gallery) / "performance.md", "--gallery")
 
-    from exopin.benchmark import (
+    from exopin.studies.performance import (
         batch_costs,
         default_config,
         loop_costs,
@@ -147,7 +147,7 @@ def main(argv=None) -> int:
         result["tuning"] = tuning
         print(f"\ntuning of {tuning['controller']} ({tuning['simulations']} training "
               f"simulations, 2 workers): {tuning['wall_s']:.1f} s")  # fmt: skip
-        from exopin.impedance.benchmark import benchmark_design, format_benchmark
+        from exopin.impedance.timing import benchmark_design, format_benchmark
 
         rows = benchmark_design()
         result["impedance_design"] = rows
@@ -166,7 +166,7 @@ def main(argv=None) -> int:
     if args.json:
         write_text_atomic(args.json, json.dumps(result, indent=2) + "\n")
     if args.gallery:
-        from exopin.readme import provenance, record_provenance
+        from exopin.reports.readme import provenance, record_provenance
 
         command = "python scripts/benchmark.py " + " ".join(
             argv if argv is not None else sys.argv[1:]

@@ -50,11 +50,11 @@ from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
 
-from exopin.cli import add_config_option, load_config_or_print, run
+from exopin.cli.common import add_config_option, load_config_or_print, run
 from exopin.errors import ConfigError, UncertifiedImpedance
-from exopin.impedance.benchmark import benchmark_design, format_benchmark
-from exopin.impedance.config import parse_impedance_table
 from exopin.impedance.search import design_impedance
+from exopin.impedance.settings import parse_impedance_table
+from exopin.impedance.timing import benchmark_design, format_benchmark
 from exopin.scenario import build_robot
 
 
@@ -115,8 +115,8 @@ def _write_gallery(folder: str, name: str, text: str) -> Path:
     """Write ``text`` atomically into the gallery and record where it came from."""
     import sys
 
-    from exopin.cli import write_text_atomic
-    from exopin.readme import provenance, record_provenance
+    from exopin.cli.common import write_text_atomic
+    from exopin.reports.readme import provenance, record_provenance
 
     path = Path(folder) / name
     write_text_atomic(path, text)
@@ -235,15 +235,15 @@ def benchmark_markdown(rows: list[dict]) -> str:
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = parser().parse_args(argv)
-    from exopin.cli import check_output_file
+    from exopin.cli.common import check_output_file
 
     if not args.benchmark:  # the outputs are checked before the design, not after it
         check_output_file(args.out, "--out")
         if args.plot is not None:
             check_output_file(args.plot or Path(args.out).with_suffix(".png"), "--plot")
     if args.gallery is not None:
-        from exopin.cli import check_output_dir
-        from exopin.readme import MANIFEST
+        from exopin.cli.common import check_output_dir
+        from exopin.reports.readme import MANIFEST
 
         check_output_dir(args.gallery, create=False, option="--gallery")
         # the conditions may come from the configuration: either name may be written
@@ -263,7 +263,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if full is None:  # --print-config: printed, no work
         return 0
     robot = build_robot(full, urdf=args.urdf)
-    from exopin.roles import default_rules, print_assignments
+    from exopin.model.roles import default_rules, print_assignments
 
     print_assignments(full, robot)
     rules = default_rules(robot)  # each joint's default schedule by its role

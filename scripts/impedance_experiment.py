@@ -1,5 +1,6 @@
 """Search for impedance profiles that the paper's Theorem-2 conditions accept and the corrected
-ones reject, and test each by the exact Floquet criterion (see exopin.impedance.experiment).
+ones reject, and test each by the exact Floquet criterion (see
+exopin.impedance.condition_experiment).
 
 --gallery DIR also writes the README's table into DIR/impedance_experiment.md (atomically, its
 provenance recorded in DIR/provenance.json):
@@ -14,8 +15,8 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from exopin.cli import run
-from exopin.impedance.experiment import format_experiment, run_experiment
+from exopin.cli.common import run
+from exopin.impedance.condition_experiment import format_experiment, run_experiment
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -31,8 +32,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     args = p.parse_args(argv)
     if args.gallery is not None:  # checked before the experiment, not after it
-        from exopin.cli import check_output_dir, check_output_file
-        from exopin.readme import MANIFEST
+        from exopin.cli.common import check_output_dir, check_output_file
+        from exopin.reports.readme import MANIFEST
 
         check_output_dir(args.gallery, create=False, option="--gallery")
         for name in (GALLERY_NAME, MANIFEST):
@@ -43,8 +44,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     )  # fmt: skip
     print(format_experiment(result))
     if args.gallery is not None:
-        from exopin.cli import write_text_atomic
-        from exopin.readme import provenance, record_provenance
+        from exopin.cli.common import write_text_atomic
+        from exopin.reports.readme import provenance, record_provenance
 
         origin = provenance(sys.argv)
         path = Path(args.gallery) / GALLERY_NAME

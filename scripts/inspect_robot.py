@@ -2,10 +2,11 @@
 """Inspect an exoskeleton before simulating it: what each joint is and what the gait asks of it.
 
 For each active joint: its axis in the pelvis (base) frame at the neutral pose, its role (hip,
-knee, ankle), plane and clinical sign and how they were found (exopin.roles), its effective
+knee, ankle), plane and clinical sign and how they were found (exopin.model.roles), its effective
 inertia over the gait, the gravity torque and the reference torque demand against its effort
-limit (exopin.inspection); then the [robot], [trajectory.mapping] and [impedance] tables to run it,
-as TOML (--write-config writes them: scripts/simulate.py --config FILE accepts the file as is).
+limit (exopin.model.inspection); then the [robot], [trajectory.mapping] and [impedance] tables to
+run it, as TOML (--write-config writes them: scripts/simulate.py --config FILE accepts the file as
+is).
 
 Examples:
     python scripts/inspect_robot.py --urdf tests/data/family/exo_2dof_pitch.urdf
@@ -19,7 +20,7 @@ import argparse
 from collections.abc import Sequence
 from pathlib import Path
 
-from exopin.cli import add_config_option, run, write_text_atomic
+from exopin.cli.common import add_config_option, run, write_text_atomic
 
 
 def parser() -> argparse.ArgumentParser:
@@ -37,14 +38,14 @@ def parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     args = parser().parse_args(argv)
     if args.write_config:  # checked before the robot is inspected
-        from exopin.cli import check_output_file
+        from exopin.cli.common import check_output_file
 
         check_output_file(args.write_config, "--write-config")
-    from exopin.cli import load_config_or_print
+    from exopin.cli.common import load_config_or_print
     from exopin.errors import ConfigError
-    from exopin.inspection import format_report, inspect_robot, proposed_config
+    from exopin.model.inspection import format_report, inspect_robot, proposed_config
     from exopin.scenario import build_robot
-    from exopin.scenario.robot import resolve_path
+    from exopin.scenario.nominal import resolve_path
 
     overrides = {"robot.urdf": args.urdf, "scenario.trajectory": args.trajectory}
     if args.joints is not None:

@@ -28,7 +28,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from exopin.cli import run
+from exopin.cli.common import run
 
 FIGURES = {
     "fig3_tracking.png": "Fig 3: tracking of IMP-ASMC (θ, θ_d, θ_r) and the tracking errors "
@@ -78,7 +78,7 @@ def main(argv=None) -> int:
         help="only regenerate the studies' tables (no runs, figures or animation)",
     )
     args = p.parse_args(argv)
-    from exopin.cli import check_output_dir, check_output_file
+    from exopin.cli.common import check_output_dir, check_output_file
 
     # Every output is checked before the runs: --results (unless reused), --out and its files.
     if not args.source and not args.tables_only:
@@ -91,16 +91,17 @@ def main(argv=None) -> int:
         study_tables(args)
         return 0
 
-    from exopin import figures, viz
-    from exopin.cli import atomic_path, write_text_atomic
-    from exopin.config import load_config
+    from exopin import viz
+    from exopin.cli.common import atomic_path, write_text_atomic
     from exopin.errors import ExopinError
-    from exopin.experiment import check_complete, run_comparison, write_outputs
-    from exopin.log import RunLog
-    from exopin.metrics import compute_metrics
-    from exopin.paper import TABLE2_CONTROLLERS
-    from exopin.readme import provenance, record_provenance
+    from exopin.io.config import load_config
+    from exopin.reports import figures
+    from exopin.reports.readme import provenance, record_provenance
     from exopin.scenario import CONTROLLER_NAMES, build_robot
+    from exopin.simulation.comparison import check_complete, run_comparison, write_outputs
+    from exopin.simulation.log import RunLog
+    from exopin.simulation.metrics import compute_metrics
+    from exopin.studies.paper import TABLE2_CONTROLLERS
 
     start = time.perf_counter()
     if args.source:
@@ -219,9 +220,9 @@ def readme(scenario: dict, table2: str, html_bytes: int) -> str:
 
 def study_tables(args: argparse.Namespace) -> None:
     """Write the README's tables of the robustness study and the safety report, if present."""
-    from exopin.cli import write_text_atomic
+    from exopin.cli.common import write_text_atomic
     from exopin.errors import ExopinError
-    from exopin.readme import (
+    from exopin.reports.readme import (
         SAFETY_TABLES,
         record_provenance,
         robustness_table,

@@ -22,7 +22,7 @@ import sys
 import time
 from pathlib import Path
 
-from exopin.cli import add_config_option, run
+from exopin.cli.common import add_config_option, run
 
 
 def main(argv=None) -> int:
@@ -50,17 +50,17 @@ def main(argv=None) -> int:
         "trajectory; the results do not depend on it)",
     )
     args = p.parse_args(argv)
-    from exopin.resources import check_batch
+    from exopin.simulation.resources import check_batch
 
     check_batch(args.batch)
-    from exopin.cli import check_output_dir, check_output_file
+    from exopin.cli.common import check_output_dir, check_output_file
 
     # Every output is checked before the runs: DIR, DIR/natural, DIR/second and DIR/report.md.
     out = check_output_dir(args.out, create=False)
     for trajectory in ("natural", "second"):
         check_output_dir(out / trajectory, create=False)
     check_output_file(out / "report.md")
-    from exopin.paper import GALLERY_FILES
+    from exopin.studies.paper import GALLERY_FILES
 
     folders = [(out, "--out")] + ([(args.gallery, "--gallery")] if args.gallery else [])
     for folder, option in folders:
@@ -70,10 +70,10 @@ def main(argv=None) -> int:
 
     from tqdm import tqdm
 
-    from exopin.cli import load_config_or_print
-    from exopin.config import PAPER_LAW_CONFIG
-    from exopin.experiment import stop_lines
-    from exopin.paper import TRAJECTORIES, reproduce
+    from exopin.cli.common import load_config_or_print
+    from exopin.io.config import PAPER_LAW_CONFIG
+    from exopin.simulation.comparison import stop_lines
+    from exopin.studies.paper import TRAJECTORIES, reproduce
 
     config = load_config_or_print(  # the paper's law (no ASMC anti-windup) unless a --config
         args,  # says otherwise
@@ -82,7 +82,7 @@ def main(argv=None) -> int:
     )
     if config is None:  # --print-config: printed, no work
         return 0
-    from exopin.resources import check_comparison
+    from exopin.simulation.resources import check_comparison
 
     check_comparison(config, 14, args.workers, what="the reproduction")  # before any run
     start = time.perf_counter()
@@ -97,7 +97,7 @@ def main(argv=None) -> int:
             progress=lambda name: (bar.set_postfix_str(name), bar.update()),
         )
     if args.gallery and not args.no_plots:  # Fig 4 is not compared by CI: its source is recorded
-        from exopin.readme import provenance, record_provenance
+        from exopin.reports.readme import provenance, record_provenance
 
         record_provenance(args.gallery, ["fig4_observer.png"], provenance(sys.argv))
     for trajectory in TRAJECTORIES:  # every safety stop, and what it does to the metrics

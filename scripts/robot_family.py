@@ -3,8 +3,8 @@
 
 Each member of tests/data/family/family.toml runs as `scripts/simulate.py --urdf X --controller all
 --duration 6` would, and the table (member × controller: worst steady RMS error, worst saturated
-share, worst TV(τ)/s over RMS(τ), safety stop) and the acceptance verdict of exopin.family are
-written to OUT/family.md and OUT/family.json.
+share, worst TV(τ)/s over RMS(τ), safety stop) and the acceptance verdict of exopin.studies.family
+are written to OUT/family.md and OUT/family.json.
 
 Example:
     python scripts/robot_family.py --out viz
@@ -18,7 +18,7 @@ import sys
 import time
 from pathlib import Path
 
-from exopin.cli import run
+from exopin.cli.common import run
 
 MANIFEST = Path(__file__).resolve().parents[1] / "tests" / "data" / "family" / "family.toml"
 
@@ -36,16 +36,16 @@ def main(argv=None) -> int:
     )
     p.add_argument("--workers", type=int, help="processes (default: one per core)")
     args = p.parse_args(argv)
-    from exopin.cli import check_output_dir, check_output_file
+    from exopin.cli.common import check_output_dir, check_output_file
 
     check_output_dir(args.out, create=False)  # before the family is loaded and run
     for name in ("family.md", "family.json", "provenance.json"):
         check_output_file(Path(args.out) / name)
 
-    from exopin.cli import check_output_dir, write_text_atomic
-    from exopin.experiment import run_comparison
-    from exopin.family import acceptance_failures, family_rows, load_family
+    from exopin.cli.common import check_output_dir, write_text_atomic
     from exopin.scenario import CONTROLLER_NAMES
+    from exopin.simulation.comparison import run_comparison
+    from exopin.studies.family import acceptance_failures, family_rows, load_family
 
     members = load_family(args.family)
     out = check_output_dir(args.out)
@@ -75,10 +75,10 @@ def main(argv=None) -> int:
         "|---|---|---:|---:|---:|---|",
         *rows,
         "",
-        "Acceptance (exopin.family): " + _verdict(verdicts),
+        "Acceptance (exopin.studies.family): " + _verdict(verdicts),
     ]  # fmt: skip
     write_text_atomic(out / "family.md", "\n".join(lines) + "\n")
-    from exopin.readme import provenance, record_provenance
+    from exopin.reports.readme import provenance, record_provenance
 
     origin = provenance(sys.argv)  # the commit and source hash of these runs
     family = {"provenance": origin, **verdicts}

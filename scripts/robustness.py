@@ -3,7 +3,7 @@
 
 Every sample perturbs the true plant within ±X (--uncertainty) and draws the disturbance, the
 sensor noise and the patient (amplitude, lag, cuff stiffness) from seeded distributions
-(exopin.study.sampling); every controller runs on the same samples, on each trajectory. Results go
+(exopin.studies.sampling); every controller runs on the same samples, on each trajectory. Results go
 to --out: runs.jsonl (journal: an interrupted study resumes where it stopped), samples.csv (per
 sample, run and joint), summary.json (statistics, paired comparisons with intervals, verdicts),
 table.md and box plots.
@@ -27,8 +27,8 @@ import argparse
 import sys
 import time
 
-from exopin.cli import add_config_option, run
-from exopin.resources import DEFAULT_BATCH
+from exopin.cli.common import add_config_option, run
+from exopin.simulation.resources import DEFAULT_BATCH
 
 
 def parser() -> argparse.ArgumentParser:
@@ -79,18 +79,18 @@ def parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     args = parser().parse_args(argv)
-    from exopin.cli import check_output_dir
+    from exopin.cli.common import check_output_dir
 
     check_output_dir(args.out, create=False)  # an unwritable output fails now, not after the runs
-    from exopin.resources import check_batch
+    from exopin.simulation.resources import check_batch
 
     check_batch(args.batch)
     from tqdm import tqdm
 
-    from exopin.cli import load_config_or_print
+    from exopin.cli.common import load_config_or_print
     from exopin.scenario import parse_controllers
-    from exopin.study import Study, open_backend, run_study, write_outputs
-    from exopin.study.report import markdown, summarise_study
+    from exopin.studies import Study, open_backend, run_study, write_outputs
+    from exopin.studies.outputs import markdown, summarise_study
 
     names = parse_controllers(args.controller)
     trajectories = tuple(t.strip() for t in args.trajectory.split(",") if t.strip())
@@ -127,7 +127,7 @@ def main(argv=None) -> int:
             if bar is not None:
                 bar.close()
     summary = summarise_study(result)
-    from exopin.readme import provenance
+    from exopin.reports.readme import provenance
 
     summary["provenance"] = provenance(sys.argv)  # the commit and source hash of these runs
     write_outputs(result, args.out, plots=not args.no_plots, summary=summary)

@@ -28,10 +28,10 @@ import time
 
 import numpy as np
 
-from exopin.cli import add_config_option, write_text_atomic
-from exopin.cli import run as cli_run
+from exopin.cli.common import add_config_option, write_text_atomic
+from exopin.cli.common import run as cli_run
 
-#: Actuator realism used in section 4 (see exopin.actuator for the sources of these values).
+#: Actuator realism used in section 4 (see exopin.model.actuator for the sources of these values).
 REALISM = {
     "actuator.delay_ticks": 2,
     "actuator.bandwidth_hz": 20.0,
@@ -64,7 +64,7 @@ class Bench:
 
     def run(self, name: str, overrides: dict | None = None, tank=None, log_impedance=False):
         from exopin.scenario import build_world, make_controller, uses_impedance
-        from exopin.simulation import run
+        from exopin.simulation.loop import run
 
         config = _apply(self.config, overrides or {})
         world = build_world(config, self.robot, self.reference)
@@ -82,7 +82,7 @@ def _fmt(values, digits=2) -> str:
 
 
 def section_stops(bench: Bench, names, duration: float, out: dict) -> None:
-    from exopin.metrics import compute_metrics, effort_metrics, safety_metrics
+    from exopin.simulation.metrics import compute_metrics, effort_metrics, safety_metrics
 
     print(f"\n1. Default scenario, {duration:g} s: safety stops and patient effort (per joint)")
     print(f"{'controller':10s} {'stops':>5s}  {'patient W/cycle [J]':24s} {'robot assists':20s}"
@@ -145,7 +145,7 @@ def section_resist(bench: Bench, names, out: dict) -> None:
 
 
 def section_start(bench: Bench, names, out: dict) -> None:
-    from exopin.metrics import safety_metrics
+    from exopin.simulation.metrics import safety_metrics
 
     print("\n3. First-second peak torque rate [N·m/s] per joint, and |τ(0)| [N·m]")
     out["smooth_start"] = {}
@@ -164,7 +164,7 @@ def section_start(bench: Bench, names, out: dict) -> None:
 
 
 def section_realism(bench: Bench, names, duration: float, out: dict) -> None:
-    from exopin.metrics import compute_metrics
+    from exopin.simulation.metrics import compute_metrics
 
     keys = ("rms_error_steady_deg", "interaction_rms_nm", "torque_rms_nm", "chattering")
     print(f"\n4. Actuator realism off -> on ({REALISM}), {duration:g} s")
@@ -199,7 +199,7 @@ def section_realism(bench: Bench, names, duration: float, out: dict) -> None:
 
 
 def section_energy(bench: Bench, cycles: int, out: dict) -> None:
-    from exopin.energy import EnergyTank, production_by_joint, tabulated_energy
+    from exopin.control.energy import EnergyTank, production_by_joint, tabulated_energy
 
     T = bench.reference.period
     duration = cycles * T
@@ -273,11 +273,11 @@ def main(argv=None) -> int:
     p.add_argument("--json", help="write every figure to this JSON file")
     args = p.parse_args(argv)
     if args.json:  # checked before the sections run, not after them
-        from exopin.cli import check_output_file
+        from exopin.cli.common import check_output_file
 
         check_output_file(args.json, "--json")
 
-    from exopin.cli import load_config_or_print
+    from exopin.cli.common import load_config_or_print
     from exopin.scenario import parse_controllers
 
     start = time.perf_counter()
@@ -298,7 +298,7 @@ def main(argv=None) -> int:
     if "5" in args.sections:
         section_energy(bench, args.cycles, out)
     out["wall_time_s"] = time.perf_counter() - start
-    from exopin.readme import provenance
+    from exopin.reports.readme import provenance
 
     out["provenance"] = provenance(sys.argv)  # the commit and source hash of these figures
     print(f"\n(wall time {out['wall_time_s']:.0f} s)")

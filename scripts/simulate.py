@@ -15,7 +15,7 @@ import argparse
 import sys
 import time
 
-from exopin.cli import add_config_option, run
+from exopin.cli.common import add_config_option, run
 
 
 def parser() -> argparse.ArgumentParser:
@@ -70,25 +70,25 @@ def parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     args = parser().parse_args(argv)
-    from exopin.cli import check_output_dir, check_output_file
+    from exopin.cli.common import check_output_dir, check_output_file
 
     check_output_dir(args.out, create=False)  # an unwritable output fails now, not after the runs
-    from exopin.resources import check_batch
+    from exopin.simulation.resources import check_batch
 
     check_batch(args.batch)
     if args.record:
         check_output_file(args.record, "--record")
     from tqdm import tqdm
 
-    from exopin.cli import load_config_or_print
-    from exopin.experiment import (
+    from exopin.cli.common import load_config_or_print
+    from exopin.scenario import parse_controllers
+    from exopin.simulation.comparison import (
         format_table,
         stop_lines,
         submit_comparison,
         worker_pool,
         write_outputs,
     )
-    from exopin.scenario import parse_controllers
 
     names = parse_controllers(args.controller)
     config = load_config_or_print(
@@ -104,10 +104,10 @@ def main(argv=None) -> int:
     )
     if config is None:  # --print-config: printed, no work
         return 0
-    from exopin.resources import check_comparison
+    from exopin.simulation.resources import check_comparison
 
     check_comparison(config, len(names), args.workers)  # memory and time, before any run
-    from exopin.roles import print_assignments
+    from exopin.model.roles import print_assignments
 
     print_assignments(config)  # one line per joint: column, sign, schedule and why
     draw = args.viz or args.record

@@ -2,7 +2,7 @@
 """Write the README's generated blocks from the files scripts write; check them; flag stale results.
 
 A block of README.md between '<!-- generated: FILE -->' and '<!-- end generated -->' holds FILE
-(a path relative to the README's folder, e.g. viz/paper_natural.md); see exopin.readme.
+(a path relative to the README's folder, e.g. viz/paper_natural.md); see exopin.reports.readme.
 
     python scripts/sync_readme.py                 # rewrite every block from its file
     python scripts/sync_readme.py --check         # fail (exit 2) if a block differs; warn on stale
@@ -21,7 +21,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from exopin.cli import run
+from exopin.cli.common import run
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -42,8 +42,8 @@ def main(argv=None) -> int:
     )
     args = p.parse_args(argv)
 
-    from exopin import readme
-    from exopin.paper import GALLERY_FILES
+    from exopin.reports import readme
+    from exopin.studies.paper import GALLERY_FILES
 
     # the repository's README must include its tables; another Markdown file, whatever it has
     required = readme.README_BLOCKS if Path(args.readme).resolve() == ROOT / "README.md" else ()

@@ -4,8 +4,8 @@
 Each controller (asmc, smc, ctc, astsm; tuned on its impedance variant) gets the same Optuna TPE
 sampler seed, the same number of trials and the same training samples; the best gains are then
 evaluated on held-out samples. Writes the tuned gains as a configuration the simulator reads
-(--out, TOML) and every trial to a JSON report beside it. See exopin.tuning for the search spaces
-and the objective's weights.
+(--out, TOML) and every trial to a JSON report beside it. See exopin.studies.tuning for the search
+spaces and the objective's weights.
 
 Examples:
     python scripts/tune.py --out src/exopin/configs/tuned_gains.toml
@@ -22,8 +22,8 @@ import sys
 import time
 from pathlib import Path
 
-from exopin.cli import add_config_option, run
-from exopin.resources import DEFAULT_BATCH
+from exopin.cli.common import add_config_option, run
+from exopin.simulation.resources import DEFAULT_BATCH
 
 INNER = ("asmc", "smc", "ctc", "astsm")
 
@@ -62,20 +62,20 @@ def parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     args = parser().parse_args(argv)
-    from exopin.cli import check_output_file
+    from exopin.cli.common import check_output_file
 
     # The outputs are checked before the trials, not after them.
     check_output_file(args.out, "--out")
     check_output_file(args.report or Path(args.out).with_suffix(".json"), "--report")
     from tqdm import tqdm
 
-    from exopin.cli import load_config_or_print, write_text_atomic
-    from exopin.config import require
+    from exopin.cli.common import load_config_or_print, write_text_atomic
+    from exopin.io.config import require
     from exopin.scenario import parse_controllers
-    from exopin.study import Objective, open_backend
-    from exopin.study.report import nan_to_none
-    from exopin.study.study import check_distinct_trajectories
-    from exopin.tuning import TuningSettings, tune_controller, tuned_config_text
+    from exopin.studies import Objective, open_backend
+    from exopin.studies.montecarlo import check_distinct_trajectories
+    from exopin.studies.outputs import nan_to_none
+    from exopin.studies.tuning import TuningSettings, tune_controller, tuned_config_text
 
     # parse_controllers refuses a name given twice (it would be tuned twice).
     names = INNER if args.controller.strip() == "all" else parse_controllers(args.controller)

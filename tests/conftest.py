@@ -3,7 +3,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from exopin.robot import default_urdf, load_robot
+from exopin.model.robot import default_urdf, load_robot
 
 
 @pytest.fixture(scope="session")

@@ -6,13 +6,13 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from exopin.actuator import Actuator
-from exopin.config import load_config
 from exopin.errors import ConfigError
-from exopin.plant import Plant
+from exopin.io.config import load_config
+from exopin.model.actuator import Actuator
+from exopin.model.plant import Plant
 from exopin.scenario import build_world, make_controller
-from exopin.simulation import run
-from exopin.world import SensorNoise
+from exopin.simulation.disturbances import SensorNoise
+from exopin.simulation.loop import run
 
 
 def test_delay_shifts_the_command_by_exactly_d_ticks():

@@ -1,5 +1,5 @@
 """Batches of the joint-space controllers ASMC, SMC, CTC and ASTSM (the batch protocol of
-exopin.controllers.base.Controller).
+exopin.control.base.Controller).
 
 For each controller, seeded random measurements over 120 ticks drive
 
@@ -25,13 +25,13 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from exopin.controllers.asmc import ASMC, ASMCGains
-from exopin.controllers.astsm import ASTSM, ASTSMGains
-from exopin.controllers.base import Measurement
-from exopin.controllers.ctc import CTC, CTCGains
-from exopin.controllers.smc import SMC, SMCGains
+from exopin.control.asmc import ASMC, ASMCGains
+from exopin.control.astsm import ASTSM, ASTSMGains
+from exopin.control.base import Measurement
+from exopin.control.ctc import CTC, CTCGains
+from exopin.control.smc import SMC, SMCGains
 from exopin.errors import ConfigError
-from exopin.robot import default_urdf, load_robot
+from exopin.model.robot import default_urdf, load_robot
 
 B = 5
 TICKS = 120

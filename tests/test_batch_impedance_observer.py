@@ -1,6 +1,6 @@
 """Batches of the impedance outer loop (IMP-X), its energy tank and the extended state observer.
 
-Per component (the batch protocol of exopin.controllers.base.Controller): (a) a stacked batch of B
+Per component (the batch protocol of exopin.control.base.Controller): (a) a stacked batch of B
 = 5 members with different per-run
 parameters against each member alone as ``stack([m])``, bit for bit, on every output and state at
 every tick; (b) ``stack([m])`` against the member built directly ((n,) arrays), bit for bit;
@@ -15,23 +15,23 @@ import math
 import numpy as np
 import pytest
 
-from exopin.controllers import (
+from exopin.control import (
     ASMC,
     ASMCGains,
     FixedImpedance,
     ImpedanceController,
     TabulatedImpedance,
 )
-from exopin.controllers.base import (
+from exopin.control.base import (
     Controller,
     Measurement,
     check_members,
     same_option,
     stack_rows,
 )
-from exopin.energy import EnergyTank
+from exopin.control.energy import EnergyTank
+from exopin.control.observer import ExtendedStateObserver
 from exopin.errors import ConfigError
-from exopin.observer import ExtendedStateObserver
 
 N, DT, B = 3, 1e-3, 5
 PERIOD = 0.1  # a table of k = 100 entries: the runs below wrap around it
@@ -441,7 +441,7 @@ def test_impedance_step_by_hand_one_row():
 def test_the_tick_product_does_not_depend_on_the_batch_size():
     """The kernel behind the tick: the einsum of a row gives the same bits for any batch size,
     and its last bits differ from BLAS (np.dot), which is why it is used."""
-    from exopin.controllers.impedance import _einsum
+    from exopin.control.admittance import _einsum
 
     rng = np.random.default_rng(8)
     G = rng.normal(size=(70, 9, 9))

@@ -1,8 +1,8 @@
 """The batched closed loop: every run of a batch is, bit for bit, the same run alone.
 
-:func:`exopin.simulation.run_batch` advances B runs in one loop over time with every stage on
-(B, n) arrays; :func:`exopin.simulation.run` is its batch of one. These tests build batches whose
-members differ in everything that is drawn or chosen per run (the sampled plant, patient,
+:func:`exopin.simulation.loop.run_batch` advances B runs in one loop over time with every stage on
+(B, n) arrays; :func:`exopin.simulation.loop.run` is its batch of one. These tests build batches
+whose members differ in everything that is drawn or chosen per run (the sampled plant, patient,
 disturbance and noise, the gains), including members that are stopped by the supervisor, that
 saturate and that diverge while their neighbours go on, and compare each member's log with the
 same run alone with ``assert_array_equal`` (no tolerance: the loop is element-wise per run). The
@@ -16,20 +16,20 @@ import copy
 import numpy as np
 import pytest
 
-from exopin.config import load_config
-from exopin.controllers.base import Controller, RowByRow
-from exopin.controllers.batch import MixedBatch, stack_controllers
+from exopin.control.base import Controller, RowByRow
+from exopin.control.batch import MixedBatch, stack_controllers
 from exopin.errors import ConfigError, SimulationDiverged
-from exopin.experiment import assemble_run, run_controllers
-from exopin.plant import Plant
+from exopin.io.config import load_config
+from exopin.model.plant import Plant
+from exopin.model.uncertainty import perturb_model
 from exopin.scenario import CONTROLLER_NAMES, build_robot
-from exopin.simulation import SIGNALS, run, run_batch
-from exopin.study import Study, run_study
-from exopin.study.executor import PoolBackend
-from exopin.study.runs import batches, evaluate_batch, evaluate_run
-from exopin.study.sampling import draw_samples
-from exopin.study.study import run_specs
-from exopin.uncertainty import perturb_model
+from exopin.simulation.comparison import assemble_run, run_controllers
+from exopin.simulation.loop import SIGNALS, run, run_batch
+from exopin.studies import Study, run_study
+from exopin.studies.executor import PoolBackend
+from exopin.studies.montecarlo import run_specs
+from exopin.studies.runs import batches, evaluate_batch, evaluate_run
+from exopin.studies.sampling import draw_samples
 
 DURATION = 0.6  # s: past the smooth start (0.5 s) and long enough for several safety windows
 

@@ -1,6 +1,6 @@
 """Batches of the loop's non-controller components: supervisor, patients, actuator, shaping.
 
-For each component (the batch protocol of exopin.controllers.base.Controller): (a) a stacked batch
+For each component (the batch protocol of exopin.control.base.Controller): (a) a stacked batch
 of members with different per-run
 parameters against each member alone as ``stack([m])``, bit for bit, every tick; (b) the stacked
 batch of one against the unstacked member on (n,) arrays, bit for bit; (c) a NaN row leaves the
@@ -16,9 +16,10 @@ import warnings
 import numpy as np
 import pytest
 
-from exopin.actuator import Actuator
+from exopin.control.shaping import MotionLimits, SmoothStart
+from exopin.control.supervisor import SafetySupervisor
 from exopin.errors import ConfigError
-from exopin.patient import (
+from exopin.human.patient import (
     ActivePatient,
     PassivePatient,
     Patient,
@@ -26,8 +27,7 @@ from exopin.patient import (
     ResistingPatient,
     SpasticPatient,
 )
-from exopin.safety import SafetySupervisor
-from exopin.shaping import MotionLimits, SmoothStart
+from exopin.model.actuator import Actuator
 
 DT = 1e-3
 NAMES = ("hip_abd", "hip_flex", "knee")

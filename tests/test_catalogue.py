@@ -1,11 +1,12 @@
 """Every legged model of example-robot-data either runs a controller for 1 s or is refused cleanly.
 
 ``--urdf NAME`` alone is refused for a model with a floating base, with one line that names the
-revolute joints and gives a two-line configuration for one leg (:func:`exopin.robot.suggest_leg`);
-that configuration, written to a file, then either runs CTC for 1 s through ``scripts/simulate.py``
-or is refused with one line (an exopin error: a divergence, an empty range of motion...). A model
-that cannot be loaded at all (an SDF model without SDF support) is refused with one line too.
-Nothing is written in ``--out`` when a run is refused. The whole walk takes about 15 s.
+revolute joints and gives a two-line configuration for one leg
+(:func:`exopin.model.robot.suggest_leg`); that configuration, written to a file, then either runs
+CTC for 1 s through ``scripts/simulate.py`` or is refused with one line (an exopin error: a
+divergence, an empty range of motion...). A model that cannot be loaded at all (an SDF model
+without SDF support) is refused with one line too. Nothing is written in ``--out`` when a run is
+refused. The whole walk takes about 15 s.
 """
 
 import importlib.util
@@ -16,7 +17,7 @@ from pathlib import Path
 import pytest
 
 from exopin.errors import ExopinError, RobotError
-from exopin.robot import _LEG_WORDS, _example_robot_data_model, suggest_leg
+from exopin.model.robot import _LEG_WORDS, _example_robot_data_model, suggest_leg
 
 erd = pytest.importorskip("example_robot_data")
 ROOT = Path(__file__).resolve().parents[1]
@@ -87,7 +88,7 @@ def test_every_legged_model_runs_or_says_why(name, tmp_path, capsys):
         _run(main, out, "--config", str(config))
     except ExopinError as exc:
         assert name not in MUST_RUN, f"{name}: {exc}"
-        # exopin.cli.run prints any message on one line (a TOML fix may span lines here)
+        # exopin.cli.common.run prints any message on one line (a TOML fix may span lines here)
         assert str(exc).strip() and not out.exists()
         return
     metrics = json.loads((out / "metrics.json").read_text())
@@ -101,7 +102,7 @@ def test_every_legged_model_runs_or_says_why(name, tmp_path, capsys):
 
 def test_talos_legs_limits_are_repaired_not_a_traceback():
     """talos_legs' loader sets velocityLimit only; Pinocchio's reduction refused the lower bound."""
-    from exopin.robot import load_robot
+    from exopin.model.robot import load_robot
 
     robot = load_robot("talos_legs", joints=["leg_left_3_joint", "leg_left_4_joint"])
     assert robot.n == 2 and (robot.velocity_limits > 0).all()  # the repaired limits are usable
@@ -110,9 +111,9 @@ def test_talos_legs_limits_are_repaired_not_a_traceback():
 def test_suggested_legs_get_clinical_signs_from_the_geometry():
     """The guess for human (its axes as the clinical ones) and for iCub (whose root frame faces
     backwards: x posterior, y right; knee flexion negative) yields joints whose roles and signs
-    exopin.roles finds; iCub's hip flexes positive (range −44°..132°), its knee negative."""
-    from exopin.robot import load_robot
-    from exopin.roles import identify_joints
+    exopin.model.roles finds; iCub's hip flexes positive (range −44°..132°), its knee negative."""
+    from exopin.model.robot import load_robot
+    from exopin.model.roles import identify_joints
 
     expected = {
         "human": ("left_hip_Z", "left_knee_Z", 1, 1),

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from exopin.config import load_config, per_joint
 from exopin.errors import ConfigError
+from exopin.io.config import load_config, per_joint
 
 JOINTS = ("hip_abduction", "hip_flexion", "knee_flexion")
 
@@ -40,7 +40,7 @@ def test_several_user_files_merge_in_order(tmp_path):
 def test_anti_windup_is_on_by_default_and_the_paper_law_file_turns_it_off():
     from pathlib import Path
 
-    from exopin.config import PAPER_LAW_CONFIG
+    from exopin.io.config import PAPER_LAW_CONFIG
     from exopin.scenario import build_robot, gains_for
 
     root = Path(__file__).resolve().parents[1]
@@ -102,7 +102,7 @@ def test_shipped_gains_are_the_tuned_gains():
     """The gains in configs/default.toml are those of configs/tuned_gains.toml (scripts/tune.py)."""
     import tomllib
 
-    from exopin.config import DEFAULT_CONFIG
+    from exopin.io.config import DEFAULT_CONFIG
     from exopin.scenario import build_robot, gains_for
 
     tuned_file = DEFAULT_CONFIG.parent / "tuned_gains.toml"
@@ -129,7 +129,7 @@ def test_rule_gains_config_is_the_gains_classes_defaults():
     import dataclasses
     from pathlib import Path
 
-    from exopin.controllers import ASMCGains, ASTSMGains, CTCGains, SMCGains
+    from exopin.control import ASMCGains, ASTSMGains, CTCGains, SMCGains
     from exopin.scenario import build_robot, gains_for
 
     config = load_config(Path(__file__).resolve().parents[1] / "configs" / "rule_gains.toml")
@@ -157,7 +157,7 @@ def test_rule_gains_config_is_the_gains_classes_defaults():
 
 
 def test_relative_urdf_resolves_beside_the_config_file(tmp_path, monkeypatch):
-    from exopin.robot import default_urdf
+    from exopin.model.robot import default_urdf
     from exopin.scenario import build_robot
 
     folder, elsewhere = tmp_path / "cfg", tmp_path / "elsewhere"
@@ -208,7 +208,7 @@ def test_simulate_from_another_folder_reads_the_urdf_beside_the_config(tmp_path)
     import sys
     from pathlib import Path
 
-    from exopin.robot import default_urdf
+    from exopin.model.robot import default_urdf
 
     root = Path(__file__).resolve().parents[1]
     folder, elsewhere = tmp_path / "cfg", tmp_path / "elsewhere"

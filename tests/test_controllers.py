@@ -12,8 +12,8 @@ import pinocchio as pin
 import pytest
 import scipy.integrate
 
-import exopin.controllers.asmc as asmc_module
-from exopin.controllers import (
+import exopin.control.asmc as asmc_module
+from exopin.control import (
     ASMC,
     ASTSM,
     CTC,
@@ -28,7 +28,7 @@ from exopin.controllers import (
     SMCGains,
     TabulatedImpedance,
 )
-from exopin.controllers.smc import UNCERTAINTY_BOUND
+from exopin.control.smc import UNCERTAINTY_BOUND
 from exopin.errors import ConfigError, ImpedanceError
 from exopin.reference import load_reference
 
@@ -124,9 +124,9 @@ def _imported_modules(module) -> set[str]:
 
 
 def test_asmc_imports_nothing_from_pinocchio():
-    import exopin.controllers.base as base_module
+    import exopin.control.base as base_module
     import exopin.errors as errors_module
-    import exopin.validation as validation_module
+    import exopin.io.validation as validation_module
 
     for module in (asmc_module, base_module, errors_module, validation_module):
         imported = _imported_modules(module)
@@ -137,7 +137,7 @@ def test_asmc_imports_nothing_from_pinocchio():
         )
     # What ASMC's module does import from exopin is only the protocol, the errors and the checks.
     exopin_imports = {n for n in _imported_modules(asmc_module) if n.startswith("exopin")}
-    assert exopin_imports == {"exopin.controllers.base", "exopin.errors", "exopin.validation"}
+    assert exopin_imports == {"exopin.control.base", "exopin.errors", "exopin.io.validation"}
 
 
 # --- ASMC: the sliding variable on a double integrator -----------------------------------------
@@ -506,7 +506,7 @@ def test_impedance_inputs_are_checked():
 def test_default_gains_follow_the_stated_rule(leg):
     omega_c = 25.0
     # M̄_j: the cycle mean of 1/(M⁻¹)_jj along the natural gait, computed here with CRBA and a
-    # dense inverse (exopin.scales uses Pinocchio's computeMinverse: an independent path)
+    # dense inverse (exopin.model.scales uses Pinocchio's computeMinverse: an independent path)
     reference = load_reference("natural", ("hip_abduction", "hip_flexion", "knee_flexion"))
     q = reference.evaluate(np.arange(100) / 100 * reference.period)[0]
     data = leg.createData()
@@ -519,7 +519,7 @@ def test_default_gains_follow_the_stated_rule(leg):
     rule = ASMCGains.from_bandwidth(omega_c, inertia)
     default = ASMCGains()
     # rtol 1e-3 (here and below): the defaults are the rule's values rounded to five
-    # significant figures, from exopin.scales' own sampling of the cycle; measured ≤ 7.4e-5
+    # significant figures, from exopin.model.scales' own sampling of the cycle; measured ≤ 7.4e-5
     # relative. A wrong rule or inertia is off by far more than 0.1 %.
     np.testing.assert_allclose(default.Gamma, rule.Gamma, rtol=1e-3)
     np.testing.assert_allclose(

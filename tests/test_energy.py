@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from exopin.controllers import FixedImpedance, ImpedanceController, TabulatedImpedance
-from exopin.controllers.base import Controller, Measurement
-from exopin.energy import EnergyTank, augmented_systems, impedance_energy, storage
+from exopin.control import FixedImpedance, ImpedanceController, TabulatedImpedance
+from exopin.control.base import Controller, Measurement
+from exopin.control.energy import EnergyTank, augmented_systems, impedance_energy, storage
 from exopin.errors import ConfigError
 
 DT, T = 1e-3, 0.25  # a short period: a small table (the expm precomputation is per entry)
@@ -194,7 +194,7 @@ def test_a_budget_tank_caps_the_produced_energy():
 
 
 def test_tank_switched_on_from_the_configuration():
-    from exopin.config import load_config
+    from exopin.io.config import load_config
     from exopin.scenario import make_controller
 
     config = load_config(overrides={"tank.enabled": True, "tank.initial": 0.5})

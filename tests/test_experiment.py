@@ -10,10 +10,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from exopin.config import load_config
 from exopin.errors import ConfigError, ExopinError, JointNotFound, SimulationDiverged
-from exopin.experiment import run_comparison, submit_comparison, write_outputs
-from exopin.log import RunLog
+from exopin.io.config import load_config
+from exopin.simulation.comparison import run_comparison, submit_comparison, write_outputs
+from exopin.simulation.log import RunLog
 
 CONTROLLERS = ["imp-asmc", "asmc", "imp-smc", "smc"]
 ROOT = Path(__file__).resolve().parents[1]

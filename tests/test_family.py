@@ -3,12 +3,12 @@
 Each member of ``tests/data/family/family.toml`` is run exactly as a user would run it,
 ``python scripts/simulate.py --urdf X --controller all --duration 6`` (``--config`` only where a
 URDF cannot say enough: the joints of a multi-leg model, the passive ankle's spring), and every
-controller must meet :func:`exopin.family.acceptance_failures`'s criteria on every joint: no
+controller must meet :func:`exopin.studies.family.acceptance_failures`'s criteria on every joint: no
 safety stop, saturation on fewer than 1 % of the ticks, the torque's total variation per second
 below 1000× its RMS, and IMP-ASMC's steady RMS tracking error below 1°.
 
 The gains are the shipped multipliers of each controller's rule, evaluated with each joint's own
-scales (exopin.scales); nothing in the family's files names a gain.
+scales (exopin.model.scales); nothing in the family's files names a gain.
 """
 
 import json
@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from exopin.family import acceptance_failures, load_family
+from exopin.studies.family import acceptance_failures, load_family
 
 ROOT = Path(__file__).resolve().parents[1]
 FAMILY = {m.name: m for m in load_family(ROOT / "tests" / "data" / "family" / "family.toml")}
@@ -82,7 +82,7 @@ def test_acceptance_criteria_fail_on_each_violation_alone():
 def test_the_family_spans_sizes_and_sign_conventions():
     """At least eight members, from a child's leg to a large adult's, and joints whose positive
     angle is against the clinical direction (extension- or adduction-positive axes)."""
-    from exopin.roles import identify_joints
+    from exopin.model.roles import identify_joints
     from exopin.scenario import build_robot
 
     assert len(FAMILY) >= 8

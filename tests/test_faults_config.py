@@ -1,6 +1,6 @@
 """Fault injection: configuration semantics a user can predict (issue 19).
 
-- A per-joint table of a user file replaces the shipped one (the merge rule of exopin.config):
+- A per-joint table of a user file replaces the shipped one (the merge rule of exopin.io.config):
   ``amplitude_scale = { default = 0.0 }`` means 0 on every joint, never the shipped values.
 - Every table and key is checked against the schema, unknown tables included
   (``[controllers.ctcc]``), and every value's type and range at load time: a ConfigError naming
@@ -23,7 +23,8 @@ import numpy as np
 import pytest
 from faults import ROOT, assert_refused, run_script, snapshot
 
-from exopin.config import (
+from exopin.errors import ConfigError
+from exopin.io.config import (
     DEFAULT_CONFIG,
     SCHEMA,
     SOURCE_COMMAND_LINE,
@@ -33,7 +34,6 @@ from exopin.config import (
     load_config_with_sources,
     per_joint,
 )
-from exopin.errors import ConfigError
 
 #: The active joints of the shipped 3-DOF leg.
 LEG = ("hip_abduction", "hip_flexion", "knee_flexion")
@@ -147,9 +147,9 @@ def test_a_command_line_per_joint_value_replaces_the_table():
 
 
 def test_the_rule_is_documented_where_users_read():
-    import exopin.config
+    import exopin.io.config
 
-    for text in (exopin.config.__doc__, DEFAULT_CONFIG.read_text(encoding="utf-8")):
+    for text in (exopin.io.config.__doc__, DEFAULT_CONFIG.read_text(encoding="utf-8")):
         assert "replaced whole" in text and "stiffness = { default = 50.0 }" in text
         assert "--print-config" in text
 
@@ -209,7 +209,7 @@ def test_an_unknown_command_line_key_is_an_error():
 
 def test_the_schema_knows_exactly_the_gains_and_impedance_keys():
     """SCHEMA's [controllers] and [impedance] are those their readers accept, key for key."""
-    from exopin.impedance.config import _TOP_KEYS
+    from exopin.impedance.settings import _TOP_KEYS
     from exopin.impedance.targets import PROFILE_NAMES
     from exopin.scenario.gains import ABSOLUTE_KEYS, MULTIPLIER_KEYS
 
@@ -224,7 +224,7 @@ def test_the_schema_knows_exactly_the_gains_and_impedance_keys():
 
 def test_a_full_impedance_table_still_loads_and_parses(tmp_path):
     """Every key the impedance reader documents passes the load-time checks and still parses."""
-    from exopin.impedance.config import parse_impedance_table
+    from exopin.impedance.settings import parse_impedance_table
 
     path = _file(
         tmp_path,
@@ -412,7 +412,7 @@ def test_the_limits_of_the_ranges_are_accepted(tmp_path):
 
 def test_nothing_is_built_before_the_checks(tmp_path, monkeypatch):
     """A bad value is refused by load_config itself: no robot is loaded, nothing is drawn."""
-    import exopin.scenario.robot as robot_module
+    import exopin.scenario.nominal as robot_module
 
     def fail(*args, **kwargs):
         raise AssertionError("a robot was built")

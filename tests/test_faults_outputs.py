@@ -26,7 +26,7 @@ import numpy as np
 import pytest
 from faults import ROOT, assert_refused, run_script, snapshot
 
-from exopin.cli import check_output_dir, check_output_file
+from exopin.cli.common import check_output_dir, check_output_file
 from exopin.errors import ImpedanceError, OutputError
 from exopin.impedance import ImpedanceTargets, design_impedance, load_design
 from exopin.impedance.default import default_design
@@ -330,8 +330,8 @@ def test_the_checks_themselves(tmp_path, read_only):
 @pytest.fixture(scope="module")
 def comparisons():
     """Two small comparisons: the previous set (ctc, asmc) and a new one (ctc only)."""
-    from exopin.config import load_config
-    from exopin.experiment import run_comparison
+    from exopin.io.config import load_config
+    from exopin.simulation.comparison import run_comparison
 
     config = load_config(None, {"scenario.duration": 0.3})
     return run_comparison(config, ["ctc", "asmc"], workers=1), run_comparison(
@@ -340,8 +340,8 @@ def comparisons():
 
 
 def test_a_failure_while_writing_leaves_the_previous_set_intact(tmp_path, monkeypatch, comparisons):
-    from exopin import experiment
-    from exopin.log import RunLog
+    from exopin.simulation import comparison as experiment
+    from exopin.simulation.log import RunLog
 
     previous, new = comparisons
     out = tmp_path / "out"
@@ -368,7 +368,7 @@ def test_a_failure_while_writing_leaves_the_previous_set_intact(tmp_path, monkey
 
 
 def test_a_new_set_replaces_the_previous_one_and_nothing_else(tmp_path, comparisons):
-    from exopin.experiment import INCOMPLETE_MARKER, write_outputs
+    from exopin.simulation.comparison import INCOMPLETE_MARKER, write_outputs
 
     previous, new = comparisons
     out = tmp_path / "out"
@@ -390,10 +390,10 @@ def test_a_new_set_replaces_the_previous_one_and_nothing_else(tmp_path, comparis
 
 KILLER = """
 import os, signal, sys
-from exopin import experiment
-from exopin.config import load_config
-from exopin.experiment import run_comparison, write_outputs
-from exopin.log import RunLog
+from exopin.simulation import comparison as experiment
+from exopin.io.config import load_config
+from exopin.simulation.comparison import run_comparison, write_outputs
+from exopin.simulation.log import RunLog
 
 phase, out = sys.argv[1], sys.argv[2]
 config = load_config(None, {"scenario.duration": 0.3})
@@ -424,7 +424,7 @@ write_outputs(comparison, out, plots=False)
 @pytest.mark.parametrize("phase", ["staging", "swap"])
 def test_a_kill_midway_leaves_the_previous_set_or_a_marked_one(tmp_path, comparisons, phase):
     from exopin.errors import OutputError
-    from exopin.experiment import INCOMPLETE_MARKER, check_complete, write_outputs
+    from exopin.simulation.comparison import INCOMPLETE_MARKER, check_complete, write_outputs
 
     previous, _ = comparisons
     out = tmp_path / "out"
@@ -473,7 +473,7 @@ def test_a_simulate_run_killed_while_writing_leaves_the_previous_set(tmp_path):
         time.sleep(0.005)
     proc.send_signal(signal.SIGKILL)
     proc.communicate(timeout=60)
-    from exopin.experiment import INCOMPLETE_MARKER
+    from exopin.simulation.comparison import INCOMPLETE_MARKER
 
     assert proc.returncode == -signal.SIGKILL  # killed while writing (the figures take seconds)
     assert (out / INCOMPLETE_MARKER).exists() or snapshot(out) == before

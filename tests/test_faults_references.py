@@ -13,14 +13,14 @@ import numpy as np
 import pytest
 from faults import assert_refused, run_script, snapshot
 
-from exopin.config import load_config
 from exopin.errors import SimulationDiverged, TrajectoryError
+from exopin.io.config import load_config
 from exopin.reference import available_references
 from exopin.reference.checks import ReferenceWarning, check_table
 from exopin.reference.files import parse_csv
 from exopin.reference.normative import schwartz_table
 from exopin.scenario import build_world, make_controller
-from exopin.simulation import run
+from exopin.simulation.loop import run
 
 TINY = ("--duration", "0.3", "--controller", "ctc", "--no-plots")
 JOINTS = ("hip_abduction", "hip_flexion", "knee_flexion")

@@ -1,8 +1,8 @@
 """Fault injection: resource bounds, worker counts, clean shutdown, runs shorter than a cycle.
 
 Work too big for the memory (or the time bound) is refused before it starts, with the estimate
-(:mod:`exopin.resources`); long work gets one warning; ``--workers`` below 1 is refused and above
-the cores capped; SIGTERM and SIGKILL of a study leave no worker behind.
+(:mod:`exopin.simulation.resources`); long work gets one warning; ``--workers`` below 1 is refused
+and above the cores capped; SIGTERM and SIGKILL of a study leave no worker behind.
 """
 
 from __future__ import annotations
@@ -19,7 +19,8 @@ import pytest
 from faults import ROOT, assert_refused, run_script
 
 from exopin.errors import ConfigError
-from exopin.resources import (
+from exopin.reports.verdicts import judge
+from exopin.simulation.resources import (
     LongWorkWarning,
     RunSize,
     available_cores,
@@ -27,7 +28,6 @@ from exopin.resources import (
     check_run,
     check_work,
 )
-from exopin.verdicts import judge
 
 TINY = ("--duration", "0.3", "--controller", "ctc", "--no-plots")
 
@@ -134,7 +134,7 @@ def test_a_batch_below_one_run_is_refused_before_any_work(tmp_path, script, batc
 
 
 def test_workers_are_capped_at_the_cores_and_the_work():
-    from exopin.experiment import worker_pool
+    from exopin.simulation.comparison import worker_pool
 
     cores = available_cores()
     with pytest.warns(LongWorkWarning, match="more than the"):

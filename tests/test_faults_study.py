@@ -95,7 +95,7 @@ def test_trajectory_file_edited_in_place_is_refused(tmp_path):
 
 def test_impedance_file_replaced_in_place_is_refused(tmp_path):
     """The --impedance file swapped for another valid design (made for T = 1.25 s)."""
-    from exopin.config import load_config
+    from exopin.io.config import load_config
     from exopin.scenario import build_impedance, build_robot
 
     config = load_config(None)

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from exopin.feasibility import demand_report, reference_torque
+from exopin.model.feasibility import demand_report, reference_torque
 from exopin.reference import GaitTrajectory, load_reference
 
 

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from exopin.errors import ConfigError, ImpedanceError
-from exopin.impedance.config import load_impedance_config, parse_impedance_table
+from exopin.impedance.settings import load_impedance_config, parse_impedance_table
 from exopin.impedance.targets import ImpedanceTargets, default_rule
 
 JOINTS = ("hip_abduction", "hip_flexion", "knee_flexion")

@@ -1,6 +1,6 @@
 import numpy as np
 
-from exopin.impedance.experiment import classify, random_log_coefficients, run_experiment
+from exopin.impedance.condition_experiment import classify, random_log_coefficients, run_experiment
 
 
 def test_corrected_acceptance_implies_floquet_stability_on_random_profiles():

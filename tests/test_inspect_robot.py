@@ -1,4 +1,4 @@
-"""scripts/inspect_robot.py and exopin.inspection: the report, and a config simulate.py accepts."""
+"""scripts/inspect_robot.py and exopin.model.inspection: the report and a config it accepts."""
 
 import subprocess
 import sys
@@ -8,9 +8,9 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from exopin.config import load_config
-from exopin.inspection import inspect_robot
-from exopin.robot import load_robot
+from exopin.io.config import load_config
+from exopin.model.inspection import inspect_robot
+from exopin.model.robot import load_robot
 
 ROOT = Path(__file__).resolve().parents[1]
 PITCH = ROOT / "tests" / "data" / "family" / "exo_2dof_pitch.urdf"

@@ -6,11 +6,10 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from exopin.config import load_config
 from exopin.errors import RobotError
-from exopin.metrics import compute_metrics
-from exopin.plant import Plant
-from exopin.robot import PassiveJoint, load_robot
+from exopin.io.config import load_config
+from exopin.model.plant import Plant
+from exopin.model.robot import PassiveJoint, load_robot
 from exopin.scenario import (
     CONTROLLER_NAMES,
     build_impedance,
@@ -21,7 +20,8 @@ from exopin.scenario import (
     make_controller,
     uses_impedance,
 )
-from exopin.simulation import run
+from exopin.simulation.loop import run
+from exopin.simulation.metrics import compute_metrics
 
 ROOT = Path(__file__).resolve().parents[1]
 MODELS = {

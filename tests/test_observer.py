@@ -8,8 +8,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from exopin.control.observer import ExtendedStateObserver, fal, nominal_b0
 from exopin.errors import ConfigError
-from exopin.observer import ExtendedStateObserver, fal, nominal_b0
 
 URDF = Path(__file__).resolve().parents[1] / "urdf" / "exo_leg_3dof.urdf"
 

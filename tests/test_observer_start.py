@@ -12,11 +12,11 @@ import dataclasses
 import numpy as np
 import pytest
 
-from exopin.config import load_config
 from exopin.errors import ConfigError
-from exopin.experiment import assemble_run
+from exopin.io.config import load_config
 from exopin.scenario import build_impedance, build_reference, build_robot, impedance_table
-from exopin.simulation import run
+from exopin.simulation.comparison import assemble_run
+from exopin.simulation.loop import run
 
 DURATION = 0.3  # [s]: 60/ω0, long enough for the start's transient (10/ω0) and a window after it
 OMEGA0 = 200.0  # [rad/s] the shipped observer bandwidth (configs/default.toml)

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from exopin.errors import ConfigError
-from exopin.patient import (
+from exopin.human.patient import (
     DEFAULT_AMPLITUDE_SCALE,
     DEFAULT_LAG_FRACTION,
     ActivePatient,

@@ -7,8 +7,8 @@ from conftest import write_urdf
 from scipy.special import ellipk
 
 from exopin.errors import ConfigError
-from exopin.plant import Plant
-from exopin.robot import load_robot
+from exopin.model.plant import Plant
+from exopin.model.robot import load_robot
 
 M, L, I_COM = 2.0, 0.5, 0.01  # pendulum: mass [kg], CoM distance [m], inertia about CoM [kg m^2]
 PENDULUM = f"""

@@ -1,4 +1,4 @@
-"""The README's generated blocks (exopin.readme, scripts/sync_readme.py) and stale results."""
+"""The README's generated blocks (exopin.reports.readme, sync_readme.py) and stale results."""
 
 from __future__ import annotations
 
@@ -14,8 +14,8 @@ from typing import Any
 
 import pytest
 
-from exopin import readme
-from exopin.readme import ReadmeError
+from exopin.reports import readme
+from exopin.reports.readme import ReadmeError
 
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = ROOT / "scripts" / "sync_readme.py"
@@ -166,7 +166,7 @@ def test_stale_flags_files_made_with_another_source_or_none(tmp_path):
 
 
 def test_provenance_records_the_source_hash_of_this_checkout():
-    from exopin.study.study import source_digest
+    from exopin.studies.montecarlo import source_digest
 
     origin = readme.provenance(["scripts/x.py", "--flag"])
     assert origin["source"] == source_digest()
@@ -238,7 +238,7 @@ def test_a_fresh_paper_reproduction_equals_the_committed_one(tmp_path):
         env={**__import__("os").environ, "TQDM_DISABLE": "1"},
     )  # fmt: skip
     assert result.returncode == 0, result.stderr[-2000:]
-    from exopin.paper import GALLERY_FILES
+    from exopin.studies.paper import GALLERY_FILES
 
     diffs = readme.compare_outputs(tmp_path / "gallery", ROOT / "viz", GALLERY_FILES)
     assert diffs == [], "\n".join(diffs)
@@ -440,18 +440,19 @@ def _inputs() -> dict[str, tuple[str, Any]]:
     """Phrases of the README's prose whose numbers are inputs: phrase → (where from, check)."""
     import inspect
 
-    from exopin import family, resources
-    from exopin.config import load_config
-    from exopin.controllers.asmc import ASMCGains
-    from exopin.figures import OBSERVER_START_OFFSET
+    from exopin.control.asmc import ASMCGains
     from exopin.impedance.certificate import MIN_DENSE_FACTOR
     from exopin.impedance.targets import DEFAULT_SCHEDULES
-    from exopin.paper import METRICS_DIGITS
+    from exopin.io.config import load_config
     from exopin.reference.checks import GROSS_EXCESS_DEG
+    from exopin.reports.figures import OBSERVER_START_OFFSET
     from exopin.scenario.gains import OMEGA_C
-    from exopin.study.objective import Objective
-    from exopin.study.sampling import ScenarioDistribution
-    from exopin.tuning import GainGroup
+    from exopin.simulation import resources
+    from exopin.studies import family
+    from exopin.studies.objective import Objective
+    from exopin.studies.paper import METRICS_DIGITS
+    from exopin.studies.sampling import ScenarioDistribution
+    from exopin.studies.tuning import GainGroup
     from exopin.viz.scene import DEFAULT_RATE_HZ
 
     config = load_config(None)
@@ -466,12 +467,15 @@ def _inputs() -> dict[str, tuple[str, Any]]:
         for m, c, k in zip(*DEFAULT_SCHEDULES[rule][1:], strict=True)
     ]
     realism = _safety_report_realism()
-    from exopin.experiment import DEFAULT_COMPARISON_BATCH
+    from exopin.simulation.comparison import DEFAULT_COMPARISON_BATCH
 
     return {
-        "--batch`, default 32": ("exopin.resources.DEFAULT_BATCH", resources.DEFAULT_BATCH == 32),
+        "--batch`, default 32": (
+            "exopin.simulation.resources.DEFAULT_BATCH",
+            resources.DEFAULT_BATCH == 32,
+        ),
         "`--batch 7`": (
-            "exopin.experiment.DEFAULT_COMPARISON_BATCH",
+            "exopin.simulation.comparison.DEFAULT_COMPARISON_BATCH",
             DEFAULT_COMPARISON_BATCH == 7,
         ),
         "1 kHz": ("1 / [scenario] control_dt", config["scenario"]["control_dt"] == 1e-3),
@@ -490,35 +494,54 @@ def _inputs() -> dict[str, tuple[str, Any]]:
         "checked on 8 held-out": ("tuned_gains.toml: --test-samples", test == 8),
         "Held-out: 8 other samples": ("tuned_gains.toml: --test-samples", test == 8),
         "0.05/N·m RMS τ_e + 0.01/N·m RMS τ + 10⁻⁴ s/N·m": (
-            "exopin.study.objective.Objective's weights",
+            "exopin.studies.objective.Objective's weights",
             (objective.w_interaction, objective.w_torque, objective.w_chattering)
             == (0.05, 0.01, 1e-4),
         ),
         "0.05/(N·m) · RMS τ_e + 0.01/(N·m) · RMS τ + 10⁻⁴/(N·m/s)": (
-            "exopin.study.objective.Objective's weights",
+            "exopin.studies.objective.Objective's weights",
             (objective.w_interaction, objective.w_torque, objective.w_chattering)
             == (0.05, 0.01, 1e-4),
         ),
         "a diverged run costs 100, a run saturating on more than 1 % of ticks +10": (
-            "exopin.study.objective.Objective's penalties",
+            "exopin.studies.objective.Objective's penalties",
             (objective.divergence_penalty, objective.saturation_limit, objective.saturation_penalty)
             == (100.0, 0.01, 10.0),
         ),
-        "×0.25…×4": ("exopin.tuning.GainGroup's range", (group.low, group.high) == (0.25, 4.0)),
-        "2–4 multipliers": (
-            "exopin.tuning.SEARCH_SPACES",
-            {len(v) for v in __import__("exopin.tuning").tuning.SEARCH_SPACES.values()} == {2, 4},
+        "×0.25…×4": (
+            "exopin.studies.tuning.GainGroup's range",
+            (group.low, group.high) == (0.25, 4.0),
         ),
-        "4 GiB": ("exopin.resources.DEFAULT_MAX_MEMORY_GB", resources.DEFAULT_MAX_MEMORY_GB == 4),
-        "(default 24)": ("exopin.resources.DEFAULT_MAX_HOURS", resources.DEFAULT_MAX_HOURS == 24),
-        "above 10 minutes": ("exopin.resources.LONG_WORK_S", resources.LONG_WORK_S == 600),
+        "2–4 multipliers": (
+            "exopin.studies.tuning.SEARCH_SPACES",
+            {
+                len(v)
+                for v in __import__("exopin.studies.tuning").studies.tuning.SEARCH_SPACES.values()
+            }
+            == {2, 4},
+        ),
+        "4 GiB": (
+            "exopin.simulation.resources.DEFAULT_MAX_MEMORY_GB",
+            resources.DEFAULT_MAX_MEMORY_GB == 4,
+        ),
+        "(default 24)": (
+            "exopin.simulation.resources.DEFAULT_MAX_HOURS",
+            resources.DEFAULT_MAX_HOURS == 24,
+        ),
+        "above 10 minutes": (
+            "exopin.simulation.resources.LONG_WORK_S",
+            resources.LONG_WORK_S == 600,
+        ),
         "more than 30°": ("exopin.reference.checks.GROSS_EXCESS_DEG", GROSS_EXCESS_DEG == 30),
-        "4 significant digits": ("exopin.paper.METRICS_DIGITS", METRICS_DIGITS == 4),
+        "4 significant digits": ("exopin.studies.paper.METRICS_DIGITS", METRICS_DIGITS == 4),
         "10/ω0 = 50 ms": (
             "[observer] omega0: 10 time constants",
             10 / config["observer"]["omega0"] == 0.05,
         ),
-        "+1 rad/s off": ("exopin.figures.OBSERVER_START_OFFSET", OBSERVER_START_OFFSET == 1.0),
+        "+1 rad/s off": (
+            "exopin.reports.figures.OBSERVER_START_OFFSET",
+            OBSERVER_START_OFFSET == 1.0,
+        ),
         "150 times a second": (
             "[safety] chattering_limit: 300 effort limits/s is two limits per swing",
             config["safety"]["chattering_limit"] == 2 * 150,
@@ -546,15 +569,15 @@ def _inputs() -> dict[str, tuple[str, Any]]:
             MIN_DENSE_FACTOR == 10,
         ),
         "fewer than 1 % of the ticks": (
-            "exopin.family.MAX_SATURATION",
+            "exopin.studies.family.MAX_SATURATION",
             family.MAX_SATURATION == 0.01,
         ),
         "below 1000× its RMS": (
-            "exopin.family.MAX_VARIATION_RATIO",
+            "exopin.studies.family.MAX_VARIATION_RATIO",
             family.MAX_VARIATION_RATIO == 1000,
         ),
         "steady RMS error below 1°": (
-            "exopin.family.MAX_IMP_ASMC_ERROR_DEG",
+            "exopin.studies.family.MAX_IMP_ASMC_ERROR_DEG",
             family.MAX_IMP_ASMC_ERROR_DEG == 1,
         ),
         "2-tick delay, 20 Hz lag, friction 1 N·m·s/rad + 2 N·m at the hip, 0.5 + 1 at the knee": (

@@ -6,7 +6,7 @@ import pytest
 from conftest import write_urdf
 
 from exopin.errors import JointNotFound, RobotError, RobotFileNotFound
-from exopin.robot import load_robot
+from exopin.model.robot import load_robot
 
 LINK = """
   <link name="{name}">
@@ -178,7 +178,7 @@ def test_links_named_like_their_joints_are_renamed_for_the_reduction():
 
 def test_point_mass_bodies_may_be_locked_but_not_actuated():
     """icub gives some bodies no rotational inertia: fine locked, not as an active body alone."""
-    from exopin.robot import _check_inertias
+    from exopin.model.robot import _check_inertias
 
     robot = load_robot("icub", joints=["l_hip_pitch", "l_knee"])
     assert robot.n == 2

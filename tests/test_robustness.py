@@ -12,11 +12,11 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from exopin.config import load_config
 from exopin.errors import ConfigError, ExopinError
-from exopin.metrics import METRIC_KEYS
+from exopin.io.config import load_config
 from exopin.scenario import build_robot, build_world
-from exopin.study import (
+from exopin.simulation.metrics import METRIC_KEYS
+from exopin.studies import (
     InlineBackend,
     PoolBackend,
     RunResult,
@@ -33,7 +33,7 @@ from exopin.study import (
     verdicts,
     write_outputs,
 )
-from exopin.study.study import StudyResult
+from exopin.studies.montecarlo import StudyResult
 
 ROOT = Path(__file__).resolve().parents[1]
 JOINTS = ("hip_abduction", "hip_flexion", "knee_flexion")
@@ -192,7 +192,7 @@ def test_same_results_inline_pool_and_dask(base, tmp_path):
     """Per-sample results depend only on the sample: 1 worker, 2 workers, a Dask LocalCluster."""
     from distributed import LocalCluster
 
-    from exopin.study import DaskBackend
+    from exopin.studies import DaskBackend
 
     study = tiny(base)
     one = run_study(study, tmp_path / "one")

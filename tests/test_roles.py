@@ -1,4 +1,4 @@
-"""Joint roles from the geometry (exopin.roles), the mapping and the impedance schedule they drive.
+"""Joint roles from the geometry (exopin.model.roles), the mapping and schedule they drive.
 
 The expected answers are read off each URDF's axes by hand (their header comments give each
 joint's clinical sign); for example-robot-data's g1 (left leg) they were checked by forward
@@ -19,6 +19,8 @@ import pytest
 from exopin.errors import TrajectoryError
 from exopin.impedance.default import default_key
 from exopin.impedance.targets import ImpedanceTargets
+from exopin.model.robot import PassiveJoint, load_robot
+from exopin.model.roles import assignment_lines, default_rules, identify_joints, parse_name
 from exopin.reference import (
     JointMap,
     crouch_table,
@@ -27,8 +29,6 @@ from exopin.reference import (
     resolve_mapping,
     schwartz_table,
 )
-from exopin.robot import PassiveJoint, load_robot
-from exopin.roles import assignment_lines, default_rules, identify_joints, parse_name
 
 ROOT = Path(__file__).resolve().parents[1]
 FAMILY = ROOT / "tests" / "data" / "family"

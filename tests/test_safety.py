@@ -4,14 +4,14 @@ import numpy as np
 import pytest
 from scipy.integrate import cumulative_trapezoid
 
-from exopin.config import load_config
+from exopin.control.shaping import MotionLimits, SmoothStart, smoothstep
+from exopin.control.supervisor import SafetySupervisor
 from exopin.errors import ConfigError
-from exopin.log import RunLog
-from exopin.metrics import effort_metrics, safety_metrics
-from exopin.safety import SafetySupervisor
+from exopin.io.config import load_config
 from exopin.scenario import build_world, make_controller
-from exopin.shaping import MotionLimits, SmoothStart, smoothstep
-from exopin.simulation import run
+from exopin.simulation.log import RunLog
+from exopin.simulation.loop import run
+from exopin.simulation.metrics import effort_metrics, safety_metrics
 
 # ---------------------------------------------------------------- motion limits
 
@@ -361,9 +361,9 @@ def _foot():
 
 
 def _stopped_foot(supervisor, ticks=400, v0=2.0):
-    """The closed loop of exopin.simulation on the foot, stopped at tick 0: true velocities."""
-    from exopin.observer import ExtendedStateObserver, nominal_b0
-    from exopin.plant import Plant
+    """The closed loop of exopin.simulation.loop on the foot, stopped at tick 0: true velocities."""
+    from exopin.control.observer import ExtendedStateObserver, nominal_b0
+    from exopin.model.plant import Plant
 
     model = _foot()
     plant = Plant(model, dt=DT, substeps=1, effort_limit=20.0)
@@ -396,7 +396,7 @@ def test_the_damping_stop_is_capped_by_the_inertia_and_decays_without_ringing():
     at about B/I = 50 /s: below 2·e^{−50·0.3} ≈ 6e-7 rad/s after 0.3 s; measured 5.4e-7, so the
     bound is 1e-6 (was 1e-4), and a rate of 45 /s (B 10 % low) would already give 2.7e-6.
     """
-    from exopin.observer import nominal_b0
+    from exopin.control.observer import nominal_b0
 
     inertia = 1.0 / nominal_b0(_foot())
     assert inertia[0] == pytest.approx(0.011, rel=1e-9)  # measured 3e-16 relative: rounding
@@ -415,7 +415,7 @@ def test_the_damping_stop_is_capped_by_the_inertia_and_decays_without_ringing():
 
 def test_the_default_leg_keeps_its_configured_damping():
     """The 3-DOF leg's B = (40, 40, 5) is below ¼·ω0·I = 50·(4.805, 1.501, 0.1487) ≈ (240, 75, 7.4)
-    (I: the effective inertias of exopin.scales, cycle means along the natural gait)."""
+    (I: the effective inertias of exopin.model.scales, cycle means along the natural gait)."""
     config = _quiet()
     world = build_world(config)
     sup = world.supervisor

@@ -12,11 +12,11 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from exopin.config import load_config
 from exopin.errors import ConfigError
+from exopin.io.config import load_config
+from exopin.model.robot import default_urdf, load_robot
+from exopin.model.scales import joint_scales, reference_joints
 from exopin.reference import load_reference
-from exopin.robot import default_urdf, load_robot
-from exopin.scales import joint_scales, reference_joints
 from exopin.scenario import build_world, gains_for, scales_for
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 import scipy.integrate
 
-from exopin.controllers.asmc import ASMC, ASMCGains
-from exopin.controllers.base import Measurement
+from exopin.control.asmc import ASMC, ASMCGains
+from exopin.control.base import Measurement
 from exopin.errors import ConfigError
 
 REL = 1e-12  # float rounding only (see the module docstring)

@@ -16,8 +16,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from exopin.controllers.astsm import ASTSM, ASTSMGains
-from exopin.controllers.base import Measurement
+from exopin.control.astsm import ASTSM, ASTSMGains
+from exopin.control.base import Measurement
 from exopin.errors import ConfigError
 
 RTOL = 1e-9  # RNEA vs CRBA, see the module docstring

@@ -35,8 +35,8 @@ from exopin.impedance import (
     condition_margins,
 )
 from exopin.impedance.certificate import best_alpha, dense_phase
-from exopin.impedance.config import DesignSettings
 from exopin.impedance.profiles import ImpedanceSamples
+from exopin.impedance.settings import DesignSettings
 
 PERIOD, ALPHA = 1.1, 5.0
 PROFILE = ImpedanceProfile.constant(0.5 * np.eye(2), 20 * np.eye(2), 200 * np.eye(2), ("a", "b"))

@@ -17,15 +17,15 @@ import numpy as np
 import pytest
 from conftest import random_spd_coefficients
 
-import exopin.impedance.config as impedance_config
+import exopin.impedance.settings as impedance_config
 from exopin.impedance.conditions import (
     Margins,
     alpha_bracket,
     condition_margins,
     lyapunov_rate,
 )
-from exopin.impedance.config import DesignSettings
 from exopin.impedance.profiles import ImpedanceProfile, ImpedanceSamples, PeriodicMatrixProfile
+from exopin.impedance.settings import DesignSettings
 
 FIELDS = ImpedanceSamples._fields  # Md, dMd, ddMd, Cd, dCd, Kd, dKd
 
@@ -48,7 +48,7 @@ def rotation(deg: float) -> np.ndarray:
 
 
 def test_default_margins_are_the_values_documented_in_the_impedance_table_schema():
-    # the [impedance.margins] table of exopin.impedance.config's schema documents the defaults
+    # the [impedance.margins] table of exopin.impedance.settings's schema documents the defaults
     # a configuration without that table gets (DesignSettings uses Margins()): read them there
     doc = impedance_config.__doc__
     table = doc[doc.index("[impedance.margins]") : doc.index("[impedance.bounds]")]

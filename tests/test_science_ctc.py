@@ -13,8 +13,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from exopin.controllers.base import Measurement
-from exopin.controllers.ctc import CTC, CTCGains
+from exopin.control.base import Measurement
+from exopin.control.ctc import CTC, CTCGains
 from exopin.errors import ConfigError
 
 RTOL = 1e-9  # see the module docstring

@@ -1,6 +1,6 @@
 r"""The impedance outer loop's input checks and naming, against hand-built matrices.
 
-Written for the mutants of ``exopin.controllers.impedance`` that the older tests let through
+Written for the mutants of ``exopin.control.admittance`` that the older tests let through
 (``docs/mutation.md``): the symmetry check's relative threshold and its guard for an all-zero
 matrix, the strictness of the positive-definiteness check, the refusal of a 2-D table, and the
 default name. The closed-form behaviour of the loop itself (exact steady state, passivity, the
@@ -12,8 +12,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from exopin.controllers.base import Controller
-from exopin.controllers.impedance import FixedImpedance, ImpedanceController, TabulatedImpedance
+from exopin.control.admittance import FixedImpedance, ImpedanceController, TabulatedImpedance
+from exopin.control.base import Controller
 from exopin.errors import ImpedanceError
 
 

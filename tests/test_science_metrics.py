@@ -1,4 +1,4 @@
-"""Every measure of exopin.metrics hand-computed on a small constructed RunLog.
+"""Every measure of exopin.simulation.metrics hand-computed on a small constructed RunLog.
 
 The log has K = 6 ticks, dt = 0.5 s and two joints; signals are small integers (errors in
 degrees) so that every expected value below is worked out by hand in a comment, not by
@@ -14,8 +14,8 @@ import math
 import numpy as np
 import pytest
 
-from exopin.log import RunLog
-from exopin.metrics import (
+from exopin.simulation.log import RunLog
+from exopin.simulation.metrics import (
     METRIC_KEYS,
     compute_metrics,
     effort_metrics,

@@ -14,7 +14,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from exopin.observer import DEFAULT_H, DEFAULT_OMEGA0, ExtendedStateObserver, fal, nominal_b0
+from exopin.control.observer import (
+    DEFAULT_H,
+    DEFAULT_OMEGA0,
+    ExtendedStateObserver,
+    fal,
+    nominal_b0,
+)
 
 REL = 1e-12  # float rounding only
 

@@ -12,7 +12,7 @@ import math
 import numpy as np
 import pytest
 
-from exopin.patient import (
+from exopin.human.patient import (
     DEFAULT_AMPLITUDE_SCALE,
     DEFAULT_B_H,
     DEFAULT_K_H,

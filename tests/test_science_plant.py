@@ -11,7 +11,7 @@ import pinocchio as pin
 import pytest
 import scipy.integrate
 
-from exopin.plant import Plant
+from exopin.model.plant import Plant
 
 Q0 = np.array([0.2, -0.5, 0.8])
 V0 = np.array([0.5, -1.0, 2.0])

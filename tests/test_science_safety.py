@@ -1,9 +1,9 @@
 r"""The safety supervisor's counting, windows, reports and stop torques on hand-made signals.
 
-Written for the mutants of ``exopin.safety`` the older tests let through (``docs/mutation.md``):
-the saturation window's exact length, the interaction count across joints, which joint a
-range-of-motion stop names, the torque of the ramp stop over time, and the damping cap's
-warning when only some joints are capped. Every expected tick is derived in the test's
+Written for the mutants of ``exopin.control.supervisor`` the older tests let through
+(``docs/mutation.md``): the saturation window's exact length, the interaction count across joints,
+which joint a range-of-motion stop names, the torque of the ramp stop over time, and the damping
+cap's warning when only some joints are capped. Every expected tick is derived in the test's
 docstring from the rule in the module docstring (N = ⌈t/dt⌉ ticks, W = ⌈t_win/dt⌉).
 """
 
@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from exopin.safety import SafetySupervisor
+from exopin.control.supervisor import SafetySupervisor
 
 DT = 1e-3
 LIMIT = 10.0

@@ -12,11 +12,11 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from exopin.config import load_config
-from exopin.controllers.base import Controller, Measurement
+from exopin.control.base import Controller, Measurement
 from exopin.errors import SimulationDiverged
+from exopin.io.config import load_config
 from exopin.scenario import build_world, make_controller
-from exopin.simulation import run
+from exopin.simulation.loop import run
 
 DURATION = 0.3  # s: 300 ticks, enough for the replay statistics, a fraction of a second to run
 
@@ -223,7 +223,7 @@ def test_a_passive_joint_starts_at_rest_and_follows_its_spring():
 def _detail_world(q_d, limits=None):
     from types import SimpleNamespace
 
-    from exopin.robot import default_urdf, load_robot
+    from exopin.model.robot import default_urdf, load_robot
 
     robot = load_robot(default_urdf())
     t = 0.01 * np.arange(len(q_d))
@@ -231,7 +231,7 @@ def _detail_world(q_d, limits=None):
 
 
 def test_divergence_detail_blames_a_reference_outside_the_range_by_more_than_the_band():
-    from exopin.simulation import _divergence_detail
+    from exopin.simulation.loop import _divergence_detail
 
     # Knee range [−0.0873, 2.0944] rad (URDF), band 5° = 0.0873 rad: θ_d = 2.22 rad is 0.126 rad
     # (7.2°) outside, beyond the band (and within 10°, so the band's value matters); row 2.
@@ -251,7 +251,7 @@ def test_divergence_detail_blames_a_reference_outside_the_range_by_more_than_the
 
 
 def test_divergence_detail_inside_the_band_blames_the_gains():
-    from exopin.simulation import _divergence_detail
+    from exopin.simulation.loop import _divergence_detail
 
     # 2.15 rad: 0.056 rad beyond the knee's 2.0944 limit, inside the 0.0873 rad band.
     q_d = [[0.0, 0.0, 1.0], [0.0, 0.0, 2.15]]
@@ -261,8 +261,8 @@ def test_divergence_detail_inside_the_band_blames_the_gains():
 
 
 def test_divergence_detail_with_motion_limits_uses_their_range_and_band():
-    from exopin.shaping import MotionLimits
-    from exopin.simulation import _divergence_detail
+    from exopin.control.shaping import MotionLimits
+    from exopin.simulation.loop import _divergence_detail
 
     limits = MotionLimits(np.array([-1.0, -1.0, -1.0]), np.array([1.0, 1.0, 1.0]), band=0.1)
     q_d = [[0.0, 1.15, 0.0]]  # 0.15 rad beyond the clinical 1 rad (band 0.1), inside the URDF's
@@ -276,7 +276,7 @@ def test_divergence_detail_with_motion_limits_uses_their_range_and_band():
 
 
 def test_divergence_detail_blames_a_reference_beyond_the_norm_limit():
-    from exopin.simulation import _divergence_detail
+    from exopin.simulation.loop import _divergence_detail
 
     # Inside every range, but ‖θ_d‖ = ‖(0.3, 1.5, 2.0)‖ = 2.517 ≥ a limit of 2.5 rad, at row 1.
     q_d = [[0.0, 0.0, 0.0], [0.3, 1.5, 2.0], [0.0, 0.0, 0.1]]
@@ -323,7 +323,7 @@ def test_wall_time_is_the_duration_of_the_loop():
 
 @pytest.mark.parametrize("ideal", [False, True])
 def test_smooth_start_blends_the_reference_from_the_measured_posture(ideal):
-    from exopin.shaping import SmoothStart
+    from exopin.control.shaping import SmoothStart
 
     config = load_config(
         overrides={
@@ -351,7 +351,7 @@ def test_smooth_start_blends_the_reference_from_the_measured_posture(ideal):
 
 
 def test_motion_limits_clip_a_pure_controllers_reference():
-    from exopin.shaping import MotionLimits
+    from exopin.control.shaping import MotionLimits
 
     config = load_config(overrides={"scenario.duration": 0.05, "safety.enabled": False})
     world = build_world(config)
@@ -377,8 +377,8 @@ def test_an_impedance_controller_tracks_a_reference_clipped_by_the_motion_limits
     """θ_r = θ_d + ξ is clipped tick by tick inside the impedance loop: with an upper limit
     10 mrad below the reference's maximum, every tracked θ_r stays below it (the soft clip keeps
     c(θ) < θ_max); without limits the same run's θ_r goes above it."""
+    from exopin.control.shaping import MotionLimits
     from exopin.scenario import build_impedance, build_reference, impedance_table
-    from exopin.shaping import MotionLimits
 
     config = load_config(overrides={"scenario.duration": 0.3})
     world = build_world(config)

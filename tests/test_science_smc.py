@@ -10,8 +10,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from exopin.controllers.base import Measurement
-from exopin.controllers.smc import SMC, UNCERTAINTY_BOUND, UNCERTAINTY_BOUND_BY_ROLE, SMCGains
+from exopin.control.base import Measurement
+from exopin.control.smc import SMC, UNCERTAINTY_BOUND, UNCERTAINTY_BOUND_BY_ROLE, SMCGains
 from exopin.errors import ConfigError
 
 RTOL = 1e-9  # see the module docstring

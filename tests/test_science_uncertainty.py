@@ -12,7 +12,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from exopin.uncertainty import _scale_second_moments, perturb_model
+from exopin.model.uncertainty import _scale_second_moments, perturb_model
 
 REL = 1e-12  # float rounding only
 

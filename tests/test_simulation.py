@@ -5,11 +5,11 @@ import copy
 import numpy as np
 import pytest
 
-from exopin.config import load_config
 from exopin.errors import SimulationDiverged
-from exopin.metrics import METRIC_KEYS, compute_metrics
+from exopin.io.config import load_config
 from exopin.scenario import build_world, make_controller
-from exopin.simulation import run
+from exopin.simulation.loop import run
+from exopin.simulation.metrics import METRIC_KEYS, compute_metrics
 
 
 def ideal_config(duration=2.2, dt=1e-3):

@@ -13,14 +13,14 @@ import math
 import numpy as np
 import pytest
 
-from exopin.config import load_config
 from exopin.errors import ExopinError
-from exopin.metrics import METRIC_KEYS
-from exopin.study import RunResult, Study, draw_samples, summarise_study, write_outputs
-from exopin.study.report import reference_velocity_rms, verdict_table
-from exopin.study.statistics import claim_statistics, mean_interval, ratio
-from exopin.study.study import StudyResult
-from exopin.verdicts import Verdict, decide, interval, judge
+from exopin.io.config import load_config
+from exopin.reports.verdicts import Verdict, decide, interval, judge
+from exopin.simulation.metrics import METRIC_KEYS
+from exopin.studies import RunResult, Study, draw_samples, summarise_study, write_outputs
+from exopin.studies.montecarlo import StudyResult
+from exopin.studies.outputs import reference_velocity_rms, verdict_table
+from exopin.studies.statistics import claim_statistics, mean_interval, ratio
 
 # The constructed samples differ between controllers by nearly constant amounts: scipy's t test
 # warns of the narrow spread, which is the construction, not a fault.
@@ -142,11 +142,11 @@ def velocity(base):
 
 
 def test_reference_velocity_rms_is_what_a_run_logs(base, velocity):
-    from exopin.experiment import assemble_run
-    from exopin.simulation import run
+    from exopin.simulation.comparison import assemble_run
+    from exopin.simulation.loop import run
 
     log = run(*assemble_run(base, "ctc"))
-    steady = log.steady()  # the paper reproduction's RMS θ̇_d (exopin.paper)
+    steady = log.steady()  # the paper reproduction's RMS θ̇_d (exopin.studies.paper)
     expected = np.sqrt(np.mean(log.qd_d[steady] ** 2, axis=0))
     # the same samples of θ̇_d, averaged in one order or another: rounding only (rtol 1e-12,
     # plus np.allclose's default atol 1e-8 on values of order 1)

@@ -14,10 +14,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from exopin.config import load_config
-from exopin.experiment import format_table, run_comparison, stop_lines, write_outputs
-from exopin.figures import torque_figure, tracking_figure
-from exopin.metrics import compute_metrics, stop_metrics, truncated
+from exopin.io.config import load_config
+from exopin.reports.figures import torque_figure, tracking_figure
+from exopin.simulation.comparison import format_table, run_comparison, stop_lines, write_outputs
+from exopin.simulation.metrics import compute_metrics, stop_metrics, truncated
 
 ROOT = Path(__file__).resolve().parents[1]
 PUSH = {

@@ -8,14 +8,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from exopin.config import DEFAULT_CONFIG, load_config
-from exopin.controllers import ASMCGains, ASTSMGains, CTCGains, SMCGains
+from exopin.control import ASMCGains, ASTSMGains, CTCGains, SMCGains
 from exopin.errors import ConfigError
-from exopin.metrics import METRIC_KEYS
+from exopin.io.config import DEFAULT_CONFIG, load_config
 from exopin.scenario import build_robot, gains_for
 from exopin.scenario.gains import ABSOLUTE_KEYS
-from exopin.study import Objective, RunResult
-from exopin.tuning import (
+from exopin.simulation.metrics import METRIC_KEYS
+from exopin.studies import Objective, RunResult
+from exopin.studies.tuning import (
     RULE_GAINS,
     SEARCH_SPACES,
     TUNED_VARIANT,

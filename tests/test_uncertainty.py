@@ -5,7 +5,7 @@ import pinocchio as pin
 import pytest
 
 from exopin.errors import ConfigError
-from exopin.uncertainty import perturb_model
+from exopin.model.uncertainty import perturb_model
 
 
 def _params(m):

@@ -17,8 +17,8 @@ from scipy import ndimage
 
 from exopin import viz
 from exopin.errors import ConfigError, ExopinError, RobotError, RobotFileNotFound
-from exopin.log import RunLog
-from exopin.robot import load_robot
+from exopin.model.robot import load_robot
+from exopin.simulation.log import RunLog
 from exopin.viz import layout, markers
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -318,7 +318,7 @@ def test_a_missing_mesh_is_named_with_the_folders_searched(tmp_path):
 def test_a_passive_ankle_is_drawn_at_its_logged_angle_and_the_ghosts_at_rest():
     import pinocchio as pin
 
-    from exopin.config import load_config
+    from exopin.io.config import load_config
     from exopin.scenario import build_robot
 
     robot = build_robot(load_config(ROOT / "configs" / "exo_leg_4dof_ankle.toml"))
@@ -519,8 +519,8 @@ def orange(img):
     CHROMIUM is None, reason="Debian's chromium is not installed (apt install chromium)"
 )
 def test_headless_chromium_renders_the_leg_large_from_the_side(tmp_path, leg):
-    from exopin.config import load_config
-    from exopin.experiment import run_comparison
+    from exopin.io.config import load_config
+    from exopin.simulation.comparison import run_comparison
 
     config = load_config(None, {"scenario.duration": 1.0})
     logs = run_comparison(config, ["imp-asmc"], workers=1).logs

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from exopin.errors import ConfigError
-from exopin.world import DEFAULT_ENCODER_CPR, Disturbance, SensorNoise
+from exopin.simulation.disturbances import DEFAULT_ENCODER_CPR, Disturbance, SensorNoise
 
 GRID = np.arange(20000) * 1e-3  # 20 s at 1 kHz
 

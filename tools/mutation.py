@@ -2,7 +2,7 @@
 
 Usage::
 
-    python tools/mutation.py --module exopin.controllers.asmc [--tests tests/test_controllers.py]
+    python tools/mutation.py --module exopin.control.asmc [--tests tests/test_controllers.py]
         [--max N] [--json out.json] [--workdir DIR] [--timeout-factor 3]
     python tools/mutation.py --module M --rerun before/M.json --json after/M.json
                                                         # only the earlier run's survivors
@@ -86,58 +86,58 @@ ROOT = Path(__file__).resolve().parents[1]
 #: module → the test files that exercise it (a run is minutes, not hours). The module's
 #: ``tests/test_science_<short name>.py`` is added when it exists.
 DEFAULT_TESTS: dict[str, list[str]] = {
-    "exopin.controllers.asmc": ["tests/test_controllers.py", "tests/test_batch_controllers.py"],
-    "exopin.observer": [
+    "exopin.control.asmc": ["tests/test_controllers.py", "tests/test_batch_controllers.py"],
+    "exopin.control.observer": [
         "tests/test_observer.py",
         "tests/test_safety.py",
         "tests/test_batch_impedance_observer.py",
     ],
-    "exopin.controllers.smc": ["tests/test_controllers.py", "tests/test_batch_controllers.py"],
-    "exopin.controllers.ctc": [
+    "exopin.control.smc": ["tests/test_controllers.py", "tests/test_batch_controllers.py"],
+    "exopin.control.ctc": [
         "tests/test_controllers.py",
         "tests/test_simulation.py",
         "tests/test_batch_controllers.py",
     ],
-    "exopin.controllers.impedance": [
+    "exopin.control.admittance": [
         "tests/test_controllers.py",
         "tests/test_impedance_certificate.py",
         "tests/test_impedance_conditions.py",
         "tests/test_energy.py",
         "tests/test_batch_impedance_observer.py",
     ],
-    "exopin.metrics": [
+    "exopin.simulation.metrics": [
         "tests/test_simulation.py",
         "tests/test_safety.py",
         "tests/test_stop_reporting.py",
     ],
-    "exopin.plant": [
+    "exopin.model.plant": [
         "tests/test_plant.py",
         "tests/test_observer.py",
         "tests/test_actuator.py",
         "tests/test_batch_loop.py",
     ],
-    "exopin.simulation": [
+    "exopin.simulation.loop": [
         "tests/test_simulation.py",
         "tests/test_actuator.py",
         "tests/test_safety.py",
         "tests/test_batch_loop.py",
     ],
-    "exopin.uncertainty": ["tests/test_uncertainty.py"],
-    "exopin.safety": [
+    "exopin.model.uncertainty": ["tests/test_uncertainty.py"],
+    "exopin.control.supervisor": [
         "tests/test_safety.py",
         "tests/test_stop_reporting.py",
         "tests/test_batch_safety_patient.py",
     ],
-    "exopin.patient": ["tests/test_patient.py", "tests/test_batch_safety_patient.py"],
+    "exopin.human.patient": ["tests/test_patient.py", "tests/test_batch_safety_patient.py"],
     "exopin.impedance.conditions": ["tests/test_impedance_conditions.py"],
     "exopin.impedance.certificate": ["tests/test_impedance_certificate.py"],
-    "exopin.controllers.astsm": ["tests/test_controllers.py", "tests/test_batch_controllers.py"],
+    "exopin.control.astsm": ["tests/test_controllers.py", "tests/test_batch_controllers.py"],
 }
 
 #: Mutants that cannot change behaviour, by module, keyed by :attr:`Mutant.key`, with why.
 #: Survivors that are not equivalent but accepted for now, by module and key, with why.
 ACCEPTED: dict[str, dict[str, str]] = {
-    "exopin.controllers.asmc": {
+    "exopin.control.asmc": {
         "_NORM_FLOOR = 1e-150 ## const 1e-150->2e-150@14": (
             "the floor that makes u/‖u‖ := 0 at u = 0 without a branch: it changes the integral's "
             "increment only for 0 < ‖u‖ < 2e-150 rad (rad/s), where the increment is below "
@@ -152,7 +152,7 @@ ACCEPTED: dict[str, dict[str, str]] = {
             "rate faster than the control loop would differ"
         ),
     },
-    "exopin.simulation": {
+    "exopin.simulation.loop": {
         "divergence_limit: float = 10.0 ## const 10.0->20.0@30": (
             "a dataclass default no code path uses: World is only built by build_world, which "
             "always passes scenario.divergence_limit_rad (whose own default is tested)"
@@ -162,7 +162,7 @@ ACCEPTED: dict[str, dict[str, str]] = {
 
 _RESET = "overwritten by reset(), which the Controller protocol requires before the first step"
 EQUIVALENT: dict[str, dict[str, str]] = {
-    "exopin.controllers.asmc": {
+    "exopin.control.asmc": {
         "self._kappa = None if np.all(kappa == 1.0) else kappa ## const 1.0->0.0@46": (
             "κ is positive (joint_array), so κ == 0 never holds and κ is always applied; "
             "multiplying by κ ≡ 1 changes nothing (None is only a shortcut)"
@@ -175,8 +175,8 @@ EQUIVALENT: dict[str, dict[str, str]] = {
         "self._drive = (0.0, 0.0, 0.0) ## const 0.0->1.0@28": _RESET,
         "self._drive = (0.0, 0.0, 0.0) ## const 0.0->1.0@33": _RESET,
     },
-    "exopin.controllers.astsm": {"self.dt = 0.0 ## const 0.0->1.0@18": _RESET},
-    "exopin.safety": {
+    "exopin.control.astsm": {"self.dt = 0.0 ## const 0.0->1.0@18": _RESET},
+    "exopin.control.supervisor": {
         "self._hold_e = max(1, int(np.ceil(self.tau_e_time / dt - 1e-9))) "
         "## const 1e-09->2e-09@65": (
             "the size of a rounding guard: only a time within 2e-9 ticks (2 ps at 1 kHz) above a "
@@ -192,7 +192,7 @@ EQUIVALENT: dict[str, dict[str, str]] = {
             "never stop (speed only)"
         ),
     },
-    "exopin.controllers.impedance": {
+    "exopin.control.admittance": {
         "self.n = self.M_d.shape[0] ## const 0->1@32": (
             "M_d is checked square, so shape[1] == shape[0]"
         ),
@@ -215,13 +215,13 @@ EQUIVALENT: dict[str, dict[str, str]] = {
             "costs ΔH = 0, which EnergyTank.request always grants: the first tick uses triple 0"
         ),
     },
-    "exopin.plant": {
+    "exopin.model.plant": {
         "if np.any(b > 0.0) or np.any(c > 0.0): ## Gt->GtE@22": (
             "with zero friction it selects the general RK4 path with zero friction terms: the "
             "same method (test_science_plant: both paths agree to rounding)"
         ),
     },
-    "exopin.patient": {
+    "exopin.human.patient": {
         "if all(np.shape(a)[:1] == (len(t_grid),) and np.ndim(a) == 2 for a in out): "
         "## const 1->0@28": (
             "shape[:0] == () never matches, so every grid takes the point-by-point path, which "
@@ -235,7 +235,7 @@ EQUIVALENT: dict[str, dict[str, str]] = {
             "overwritten by prepare(), which the closed loop calls before torque_at"
         ),
     },
-    "exopin.uncertainty": {
+    "exopin.model.uncertainty": {
         "return rng.uniform(-level, level, size) ## return -x@12": (
             "−U(−a, a) is U(−a, a): the same distribution of plants (the δ reported stay those "
             "applied); only which plant a given seed names changes"
@@ -244,7 +244,7 @@ EQUIVALENT: dict[str, dict[str, str]] = {
             "level / (±1) = level · (±1) exactly"
         ),
     },
-    "exopin.simulation": {
+    "exopin.simulation.loop": {
         "inv_resolution = 1.0 / resolution if resolution > 0.0 else 0.0 ## const 0.0->1.0@63": (
             "inv_resolution is only read inside `if resolution > 0.0`"
         ),
@@ -268,7 +268,7 @@ EQUIVALENT: dict[str, dict[str, str]] = {
 
 #: Equivalent mutants of the batched code (the re-run on it), by module.
 _BATCHED: dict[str, dict[str, str]] = {
-    "exopin.patient": {
+    "exopin.human.patient": {
         "self._qdh = np.zeros((0, n)) ## const 0->1@30": (
             "overwritten by prepare(), which the closed loop calls before torque_at"
         ),
@@ -276,21 +276,21 @@ _BATCHED: dict[str, dict[str, str]] = {
             "replaced by the members' tables (when prepared) or by prepare() before torque_at"
         ),
     },
-    "exopin.controllers.impedance": {
+    "exopin.control.admittance": {
         "self._G = np.zeros((0, 3 * n, 3 * n)) ## const 3->6@31": "replaced at reset() for a fixed or tabulated impedance; a general callable never reads it",  # noqa: E501
         'lengths = {getattr(m.impedance, "k", 1) for m in members} ## const 1->0@45': "the default only has to be the same for every member (a fixed impedance has no k): one value either way, so the same-k check passes alike",  # noqa: E501
         "self._uses[:] = 0 ## const 0->1@24": "at the first tick xi = xi_dot = 0, so switching from triple 1 to the scheduled triple 0 costs dH = 0, which the tank always grants: the first tick uses triple 0",  # noqa: E501
     },
-    "exopin.plant": {
+    "exopin.model.plant": {
         "if np.any(b > 0.0) or np.any(c > 0.0): ## Gt->GtE@41": "with zero friction it selects the general RK4 path with zero friction terms: the same method (test_science_plant: both paths agree to rounding)",  # noqa: E501
     },
-    "exopin.safety": {
+    "exopin.control.supervisor": {
         "self._block_ring = 0 ## const 0->1@27": "every block sum starts at 0, so which slot of the ring is overwritten first does not change the window sum",  # noqa: E501
         "self._block_index = -1  # the chattering watch ends with the controller's torque ## const -1->-0@32": "set when every run has stopped, and a stopped run's chattering threshold is inf: a watch that runs on cannot fire (speed only)",  # noqa: E501
         "if i >= 0:  # the chattering watch: one copy per tick, the work once per block ## const 0->1@16": "the block index is -1 (off) or >= 1 (it restarts at 1 after each block), never 0",  # noqa: E501
         "hit = (count_e >= hold_e).any(axis=-1) ## drop USub@43": "the counts are (B, n) in every batch (a run alone is a batch of one), so axis 1 is axis -1",  # noqa: E501
     },
-    "exopin.simulation": {
+    "exopin.simulation.loop": {
         "return all(present) ## all->any@11": "a mixed list raises just before, so present is all True or all False, where all and any agree",  # noqa: E501
         "finite = np.isfinite(np.add.reduce(tau_cmd * tau_cmd, axis=-1)) ## drop USub@71": "the torques are (B, n) in the loop (a run alone is a batch of one), so axis 1 is axis -1",  # noqa: E501
         "if B == 1 and (not events or isinstance(events[0], dict)): ## const 1->0@12": "the loop always stacks its supervisor, whose event_dicts() is one list per run: the flat-list branch is never taken",  # noqa: E501
@@ -902,7 +902,7 @@ def write_report(path: Path, before_dir: Path | None, after_dir: Path | None) ->
             "equivalent). The before runs counted a first timeout (3× the unmutated run) as a "
             "kill; the tool now retries a timeout once with 3× the time first.",
             "",
-            "Run one module: `python tools/mutation.py --module exopin.controllers.asmc "
+            "Run one module: `python tools/mutation.py --module exopin.control.asmc "
             "--json out.json` (on a temporary copy of the repository; `src/` is never written).",
             "",
             *rows,

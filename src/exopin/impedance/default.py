@@ -23,9 +23,9 @@ from dataclasses import replace
 from pathlib import Path
 
 from exopin.errors import ExopinError, UncertifiedImpedance
-from exopin.impedance.config import DesignSettings, parse_impedance_table
 from exopin.impedance.result import FORMAT, ImpedanceDesign, load_design
 from exopin.impedance.search import design_impedance
+from exopin.impedance.settings import DesignSettings, parse_impedance_table
 from exopin.impedance.targets import ImpedanceTargets, schedule_rules
 
 #: Bump when the default targets or the design method change, to invalidate caches.
@@ -90,7 +90,8 @@ def default_design(
         config: an ``[impedance]`` table (:mod:`.config`) whose targets and settings replace the
             defaults; None or empty: the default targets of :mod:`.targets`.
         cache: read and write the cache (False: always design, write nothing).
-        rules: the default schedule of each joint by role (:func:`exopin.roles.default_rules`);
+        rules: the default schedule of each joint by role
+        (:func:`exopin.model.roles.default_rules`);
             joints it does not name, or None, use the rule of their name.
 
     Raises:

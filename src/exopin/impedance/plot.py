@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from exopin.cli import atomic_path
+from exopin.cli.common import atomic_path
 from exopin.impedance.certificate import dense_phase
 from exopin.impedance.conditions import CONDITIONS, condition_margins
 from exopin.impedance.result import ImpedanceDesign

@@ -52,7 +52,7 @@ from pathlib import Path
 
 import numpy as np
 
-from exopin.cli import atomic_path
+from exopin.cli.common import atomic_path
 from exopin.errors import ExopinError, ImpedanceError, UncertifiedImpedance
 from exopin.impedance.certificate import Certificate, best_alpha, certify, dense_phase
 from exopin.impedance.conditions import Margins

@@ -20,11 +20,11 @@ damping ratio ζ = C/(2√(KM)) near 0.6–0.7, and the virtual inertia is lower
 the leg feels lighter to the patient. Magnitudes suit the default leg (joint inertias ≈ 1–3 kg·m²):
 natural frequencies √(K/M) of 1.5–3 Hz, well below the bandwidth of a 1 kHz inner loop.
 
-Given the robot, each joint's schedule comes from its role (:func:`exopin.roles.identify_joints`:
-found from the geometry, so any joint naming works): hip flexion → sagittal hip, hip abduction or
-rotation → frontal hip, knee → knee, ankle → ankle, no role → generic
-(:func:`exopin.roles.default_rules` gives them; pass them as ``rules``). Without the robot, joints
-are matched by name (lower case), first rule that applies:
+Given the robot, each joint's schedule comes from its role
+(:func:`exopin.model.roles.identify_joints`: found from the geometry, so any joint naming works):
+hip flexion → sagittal hip, hip abduction or rotation → frontal hip, knee → knee, ankle → ankle, no
+role → generic (:func:`exopin.model.roles.default_rules` gives them; pass them as ``rules``).
+Without the robot, joints are matched by name (lower case), first rule that applies:
 
 ====================================  ===================  ===============================
 substring in the joint name           schedule             K_d* stance → swing [N·m/rad]
@@ -334,7 +334,7 @@ class ImpedanceTargets:
             schedule: ``(joint, profile) -> (phases, values)``; None: :func:`default_joint_schedule`
                 with the rule of ``rules``.
             rules: the :data:`DEFAULT_SCHEDULES` key of some or all joints (their roles,
-                :func:`exopin.roles.default_rules`); the others by name.
+                :func:`exopin.model.roles.default_rules`); the others by name.
             **kwargs: bounds, tolerance, weights.
         """
         joint_names = tuple(joint_names)

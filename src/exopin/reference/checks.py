@@ -38,8 +38,8 @@ from exopin.errors import TrajectoryError
 from exopin.reference.table import GaitTable
 
 if TYPE_CHECKING:  # pragma: no cover
+    from exopin.model.roles import JointRole
     from exopin.reference.trajectory import GaitTrajectory
-    from exopin.roles import JointRole
 
 #: A percent column whose every row is at most this looks like a fraction of the cycle.
 FRACTION_MAX = 1.0
@@ -203,7 +203,7 @@ def check_reference_range(config, robot, reference, limits, supervisor) -> list[
         config: the configuration (``[limits] band_deg`` when the motion limits are off).
         robot: the nominal robot (its URDF limits, when neither limits nor supervisor are on).
         reference: θ_d.
-        limits: the motion limits (:class:`exopin.shaping.MotionLimits`), or None.
+        limits: the motion limits (:class:`exopin.control.shaping.MotionLimits`), or None.
         supervisor: the safety supervisor (its range of motion), or None.
     """
     if limits is not None:

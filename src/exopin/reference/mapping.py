@@ -6,7 +6,8 @@ column is found in this order:
 1. an explicit :class:`JointMap` (or an equivalent dict, or a bare column name) given by the user;
 2. a column with the joint's own name (a CSV written for the robot maps directly; in a shipped
    table, whose columns have known signs, with the sign of the joint's role, see 3);
-3. given the joints' roles (:func:`exopin.roles.identify_joints`, found from the geometry), the
+3. given the joints' roles (:func:`exopin.model.roles.identify_joints`, found from the geometry),
+the
    column of the joint's clinical quantity, with the joint's geometric sign times the column's
    own convention (:data:`CLINICAL_COLUMNS`): the robot-convention columns of the Schwartz table
    (``hip_flexion``, ``hip_abduction``, ``knee_flexion``, ``ankle_flexion``, clinical-positive),
@@ -43,7 +44,7 @@ from exopin.errors import TrajectoryError
 from exopin.reference.table import GaitTable
 
 if TYPE_CHECKING:  # pragma: no cover
-    from exopin.roles import JointRole
+    from exopin.model.roles import JointRole
 
 
 @dataclass(frozen=True)
@@ -155,7 +156,7 @@ CLINICAL_COLUMNS: dict[str, tuple[tuple[str, float], ...]] = {
     "knee_flexion": (("knee_flexion", 1.0), ("knee_angle{s}", -1.0)),
     "ankle_flexion": (("ankle_flexion", 1.0), ("ankle_angle{s}", 1.0)),
 }
-"""Where each clinical quantity of :class:`exopin.roles.JointRole` is found in a gait table.
+"""Where each clinical quantity of :class:`exopin.model.roles.JointRole` is found in a gait table.
 
 A column's sign is +1 when it is positive in the clinical direction (flexion, abduction,
 dorsiflexion): the Schwartz robot columns and OpenSim's ``hip_flexion_r`` and ``ankle_angle_r``;
@@ -178,7 +179,7 @@ def _role_candidates(role: JointRole) -> list[tuple[str, float]]:
 
 def _toml_fix(table: GaitTable, joint: str, role: JointRole | None) -> str:
     """The ``[trajectory.mapping]`` line that would map ``joint`` (a best guess)."""
-    from exopin.roles import parse_name, toml_key
+    from exopin.model.roles import parse_name, toml_key
 
     guess, sign = None, None
     if role is not None:
@@ -213,7 +214,7 @@ def resolve_mapping(
         table: the gait table.
         joint_names: the robot joints, in order.
         mapping: explicit choices for some or all joints.
-        roles: the joints' roles, in the same order (:func:`exopin.roles.identify_joints`);
+        roles: the joints' roles, in the same order (:func:`exopin.model.roles.identify_joints`);
             None maps by name only.
 
     Returns:

@@ -36,7 +36,7 @@ from exopin.reference.table import GaitTable
 from exopin.reference.trajectory import DEFAULT_PERIOD, GaitTrajectory
 
 if TYPE_CHECKING:  # pragma: no cover
-    from exopin.roles import JointRole
+    from exopin.model.roles import JointRole
 
 OPENSIM_FILES = ("normal", "crouch2")
 """The OpenSim tutorial motions shipped in ``exopin.data.gait/opensim``."""
@@ -144,7 +144,7 @@ def load_reference(
             (:func:`exopin.reference.mapping.resolve_mapping`).
         harmonics: Fourier low-pass of the cycle (:class:`GaitTrajectory`); None interpolates
             the samples exactly, except for ``second``, which uses :data:`SECOND_HARMONICS`.
-        roles: the joints' roles (:func:`exopin.roles.identify_joints`, in ``joint_names``
+        roles: the joints' roles (:func:`exopin.model.roles.identify_joints`, in ``joint_names``
             order): joints the name rules do not map read the column of their clinical quantity
             with their geometric sign. None: by name only.
 

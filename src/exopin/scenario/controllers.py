@@ -5,8 +5,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-from exopin.config import require
-from exopin.controllers import (
+from exopin.control import (
     ASMC,
     ASTSM,
     CTC,
@@ -17,8 +16,9 @@ from exopin.controllers import (
     TabulatedImpedance,
 )
 from exopin.errors import ConfigError
-from exopin.robot import Robot
-from exopin.scales import JointScales, joint_scales
+from exopin.io.config import require
+from exopin.model.robot import Robot
+from exopin.model.scales import JointScales, joint_scales
 from exopin.scenario.gains import OMEGA_C
 from exopin.scenario.gains import gains_for as _gains_for
 
@@ -43,14 +43,14 @@ _SCALES: dict[int, tuple[Robot, JointScales]] = {}
 
 
 def scales_for(config: Mapping[str, Any], robot: Robot) -> JointScales:
-    """The joint scales of ``robot`` (:mod:`exopin.scales`), cached per process.
+    """The joint scales of ``robot`` (:mod:`exopin.model.scales`), cached per process.
 
     The scales are measured along the natural gait whatever the run's reference (so a robot's
     gains do not change with the gait); only a robot the natural gait cannot be mapped onto is
     measured along the reference of ``config``. A study builds the same controllers many times,
     so they are computed once per robot.
     """
-    from exopin.scenario.robot import build_reference
+    from exopin.scenario.nominal import build_reference
 
     cached = _SCALES.get(id(robot))
     if cached is not None and cached[0] is robot:
@@ -107,7 +107,7 @@ def make_controller(
 
 def _tank(config: Mapping[str, Any]):
     """The energy tank of the variable impedance (``[tank]``), or None when it is off."""
-    from exopin.energy import EnergyTank
+    from exopin.control.energy import EnergyTank
 
     table = config.get("tank", {})
     if not table.get("enabled", False):

@@ -2,7 +2,7 @@ r"""Gains that carry over: ``[controllers.<name>]`` holds multiples of each join
 
 Every inner controller starts from one rule, the common closed-loop bandwidth ω_c = 25 rad/s
 expressed in its own terms (:data:`OMEGA_C`; the gains classes' ``from_bandwidth``), evaluated
-with the robot's own scales (:mod:`exopin.scales`):
+with the robot's own scales (:mod:`exopin.model.scales`):
 
 ============  ============================================================================
 controller    the rule for joint j (M̄_j effective inertia, s_j size ratio, κ_j = min(1, s_knee))
@@ -35,11 +35,11 @@ from typing import Any
 
 import numpy as np
 
-from exopin.config import per_joint
-from exopin.controllers import ASMCGains, ASTSMGains, CTCGains, SMCGains
-from exopin.controllers.smc import UNCERTAINTY_BOUND_BY_ROLE
+from exopin.control import ASMCGains, ASTSMGains, CTCGains, SMCGains
+from exopin.control.smc import UNCERTAINTY_BOUND_BY_ROLE
 from exopin.errors import ConfigError
-from exopin.scales import SWITCHING_REFERENCE, JointScales
+from exopin.io.config import per_joint
+from exopin.model.scales import SWITCHING_REFERENCE, JointScales
 
 __all__ = [
     "ABSOLUTE_KEYS",
@@ -91,7 +91,7 @@ _PER_ADAPTIVE_GAIN = ("rho", "omega_hat0", "gamma")
 def uncertainty_bound(scales: JointScales) -> np.ndarray:
     """ρ_j = ρ̄_role · s_j [N·m]: the lumped uncertainty bound the sliding modes are sized for.
 
-    ρ̄ is the adult's bound of the joint's role (:data:`~exopin.controllers.smc.
+    ρ̄ is the adult's bound of the joint's role (:data:`~exopin.control.smc.
     UNCERTAINTY_BOUND_BY_ROLE`), a joint of unknown role takes the knee's; s_j is its size ratio.
     """
     bound = [

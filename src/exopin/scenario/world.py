@@ -1,4 +1,4 @@
-"""The :class:`~exopin.simulation.World` of a configuration.
+"""The :class:`~exopin.simulation.loop.World` of a configuration.
 
 The true plant, the patient, the disturbance and sensor noise, the observer, the motion limits
 and the safety supervisor.
@@ -16,22 +16,22 @@ from typing import Any
 
 import numpy as np
 
-from exopin.actuator import Actuator
-from exopin.config import per_joint, require
+from exopin.control.observer import ExtendedStateObserver, nominal_b0
+from exopin.control.shaping import MotionLimits, SmoothStart
+from exopin.control.supervisor import SafetySupervisor
 from exopin.errors import ConfigError
-from exopin.observer import ExtendedStateObserver, nominal_b0
-from exopin.patient import ActivePatient, PassivePatient, PatientIntent, ResistingPatient
+from exopin.human.patient import ActivePatient, PassivePatient, PatientIntent, ResistingPatient
+from exopin.io.config import per_joint, require
+from exopin.model.actuator import Actuator
+from exopin.model.robot import Robot
+from exopin.model.uncertainty import perturb_model
 from exopin.reference import GaitTrajectory
 from exopin.reference.checks import check_reference_range
-from exopin.resources import check_run, run_size
-from exopin.robot import Robot
-from exopin.safety import SafetySupervisor
 from exopin.scenario.controllers import scales_for
-from exopin.scenario.robot import build_reference, build_robot
-from exopin.shaping import MotionLimits, SmoothStart
-from exopin.simulation import World
-from exopin.uncertainty import perturb_model
-from exopin.world import Disturbance, SensorNoise
+from exopin.scenario.nominal import build_reference, build_robot
+from exopin.simulation.disturbances import Disturbance, SensorNoise
+from exopin.simulation.loop import World
+from exopin.simulation.resources import check_run, run_size
 
 
 def build_world(
@@ -45,9 +45,10 @@ def build_world(
     reference = build_reference(config, robot) if reference is None else reference
     names = robot.joint_names
     n = robot.n
-    # Per-joint tables match a joint by its name, then by its clinical role (exopin.roles), and
-    # the patient's, disturbance's and supervisor's torques are those of the reference adult joint
-    # of that role, scaled to this joint (exopin.scales) unless scenario.scale_to_robot is false.
+    # Per-joint tables match a joint by its name, then by its clinical role (exopin.model.roles),
+    # and the patient's, disturbance's and supervisor's torques are those of the reference adult
+    # joint of that role, scaled to this joint (exopin.model.scales) unless scenario.scale_to_robot
+    # is false.
     scales = scales_for(config, robot)
 
     def joints(value: Any, key: str) -> np.ndarray:
@@ -209,7 +210,7 @@ def _safety(config: Mapping[str, Any], robot: Robot, joints, size: np.ndarray, i
 
     ``joints(value, key)`` expands a per-joint value; ``size`` scales the interaction limits and
     the stop damping from the reference adult joints to this robot's, ``inertia`` is the joints'
-    effective inertia M̄ [kg·m²] (exopin.scales).
+    effective inertia M̄ [kg·m²] (exopin.model.scales).
     """
     names = robot.joint_names
     lim = config.get("limits", {})
@@ -238,11 +239,13 @@ def _safety(config: Mapping[str, Any], robot: Robot, joints, size: np.ndarray, i
     supervisor = None
     if saf.get("enabled", True):
         # The damping stop is capped by the joints' effective inertia and the bandwidth of the
-        # velocity it feeds back (the observer's ω0), see exopin.safety.
+        # velocity it feeds back (the observer's ω0), see exopin.control.supervisor.
         omega0 = config.get("observer", {}).get("omega0")
         bandwidth = None if omega0 is None else joints(omega0, "observer.omega0")
         windows = ("saturation_window", "chattering_limit", "chattering_window")
-        options = {key: float(saf[key]) for key in windows if key in saf}  # else exopin.safety's
+        options = {
+            key: float(saf[key]) for key in windows if key in saf
+        }  # else exopin.control.supervisor's
         supervisor = SafetySupervisor(
             names,
             tau_e_limit=joints(saf.get("interaction_limit", np.inf), "safety.interaction_limit")

@@ -1,11 +1,11 @@
 """The robot's visual geometry, ready to draw: mesh files resolved, a missing one named.
 
-A :class:`~exopin.robot.Robot` loaded without geometry (what the simulator uses) is drawn from its
-URDF: Pinocchio's ``buildGeomFromUrdf`` parses the ``<visual>`` elements against the robot's own
-(possibly reduced) model, so the locked joints of a reduction are drawn where they are locked.
-Mesh paths are resolved by Pinocchio; this module only chooses the folders it searches and turns
-its "could not be found" into :class:`~exopin.errors.RobotFileNotFound`, naming the mesh and the
-folders searched.
+A :class:`~exopin.model.robot.Robot` loaded without geometry (what the simulator uses) is drawn
+from its URDF: Pinocchio's ``buildGeomFromUrdf`` parses the ``<visual>`` elements against the
+robot's own (possibly reduced) model, so the locked joints of a reduction are drawn where they are
+locked. Mesh paths are resolved by Pinocchio; this module only chooses the folders it searches and
+turns its "could not be found" into :class:`~exopin.errors.RobotFileNotFound`, naming the mesh and
+the folders searched.
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ import numpy as np
 import pinocchio as pin
 
 from exopin.errors import RobotError, RobotFileNotFound
-from exopin.robot import Robot
+from exopin.model.robot import Robot
 
 #: Mesh formats that Pinocchio's Meshcat visualiser can draw.
 MESH_SUFFIXES = (".stl", ".dae", ".obj")

@@ -18,8 +18,8 @@ from dataclasses import dataclass
 from typing import Any, TextIO
 
 from exopin.errors import ExopinError
-from exopin.log import RunLog
-from exopin.robot import Robot
+from exopin.model.robot import Robot
+from exopin.simulation.log import RunLog
 from exopin.viz.recorder import import_meshcat
 from exopin.viz.scene import SceneInfo, draw_runs
 

@@ -12,10 +12,10 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from exopin.cli import atomic_path
+from exopin.cli.common import atomic_path
 from exopin.errors import ExopinError
-from exopin.log import RunLog
-from exopin.robot import Robot
+from exopin.model.robot import Robot
+from exopin.simulation.log import RunLog
 from exopin.viz.recorder import SceneRecorder
 from exopin.viz.scene import SceneInfo, draw_runs
 
@@ -57,7 +57,7 @@ def record_html(
     """Write the animation of runs as one self-contained HTML file; return its path.
 
     The page is built completely before anything is written, and written through
-    :func:`exopin.cli.atomic_path`: on any error no file (and no partial file) is left.
+    :func:`exopin.cli.common.atomic_path`: on any error no file (and no partial file) is left.
 
     Raises:
         ExopinError: a path not ending in ``.html``; any error of :func:`static_html`.

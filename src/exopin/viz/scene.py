@@ -34,8 +34,8 @@ import numpy as np
 import pinocchio as pin
 
 from exopin.errors import ConfigError, ExopinError, RobotError
-from exopin.log import RunLog
-from exopin.robot import Robot
+from exopin.model.robot import Robot
+from exopin.simulation.log import RunLog
 from exopin.viz.frames import RigidFrame, check_playback, frame_indices, prune_static_clips
 from exopin.viz.geometry import drawable_geometry, local_boxes, placed_corners
 from exopin.viz.layout import lay_out, legend_lines

@@ -1,0 +1,1 @@
+"""The patient in the cuffs: the interaction torque models."""

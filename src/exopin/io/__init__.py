@@ -1,0 +1,1 @@
+"""Input at the boundary: the TOML configuration and the checks of user-given numbers."""

@@ -1,0 +1,1 @@
+"""Results written for people: the paper's figures, the verdicts, the README's generated blocks."""

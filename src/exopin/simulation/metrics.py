@@ -1,0 +1,208 @@
+"""Per-joint measures of one run (METHOD.md §9), the keys of ``metrics.json``.
+
+Definitions (every value is a list with one entry per joint, except ``wall_time_s``). "Steady"
+means after the first gait cycle (t ≥ T), when the start-up transient from θ(0) ≠ θ_d(0) is over.
+
+=============================  ==========================================================  =======
+key                            definition                                                  unit
+=============================  ==========================================================  =======
+rms_error_deg                  RMS of θ − θ_track over the whole run                       deg
+max_abs_error_deg              max |θ − θ_track| over the whole run                        deg
+rms_error_steady_deg           RMS of θ − θ_track after the first cycle                    deg
+mean_abs_error_steady_deg      mean |θ − θ_track| after the first cycle (Table 2's         deg
+                               "average error")
+rms_error_desired_deg          RMS of θ − θ_d after the first cycle                        deg
+mean_abs_error_desired_deg     mean |θ − θ_d| after the first cycle                        deg
+interaction_rms_nm             RMS of the true τ_e after the first cycle                   N·m
+interaction_peak_nm            max |τ_e| over the whole run                                N·m
+torque_rms_nm                  RMS of the applied (saturated) τ after the first cycle      N·m
+torque_peak_nm                 max |τ| over the whole run                                  N·m
+saturation_fraction            fraction of ticks at which the commanded |τ| ≥ the limit    1
+chattering                     mean |τ_{k+1} − τ_k| / dt after the first cycle (the total  N·m/s
+                               variation of the applied torque per second)
+observer_rms_velocity_error    RMS of ẑ2 − θ̇ (true velocity) after the first cycle        rad/s
+=============================  ==========================================================  =======
+
+θ_track is the reference the controller tracks: θ_r for impedance controllers (IMP-*, ASTSM), θ_d
+for pure ones.
+
+Two further groups, kept out of :data:`METRIC_KEYS` so that the comparison table and the studies
+keep their columns: :func:`safety_metrics` (safety stops, the torque rate of the first second)
+and :func:`effort_metrics` (the patient's work and power, the fraction of the gait the robot
+assists or resists). After a safety stop the supervisor's stop mode drives the leg, so the
+measures above then describe partly the stop mode: :func:`stop_metrics` gives the stop and the
+same measures over the ticks before it (the controller's own torque).
+"""
+
+from __future__ import annotations
+
+from dataclasses import fields, replace
+
+import numpy as np
+
+from exopin.simulation.log import RunLog
+
+#: The keys of :func:`compute_metrics`, in table order.
+METRIC_KEYS = (
+    "rms_error_deg",
+    "max_abs_error_deg",
+    "rms_error_steady_deg",
+    "mean_abs_error_steady_deg",
+    "rms_error_desired_deg",
+    "mean_abs_error_desired_deg",
+    "interaction_rms_nm",
+    "interaction_peak_nm",
+    "torque_rms_nm",
+    "torque_peak_nm",
+    "saturation_fraction",
+    "chattering",
+    "observer_rms_velocity_error",
+)
+
+
+def _rms(x: np.ndarray) -> np.ndarray:
+    return np.sqrt(np.mean(np.square(x), axis=0))
+
+
+def compute_metrics(log: RunLog) -> dict[str, list[float]]:
+    """Return the measures of one run, each a list with one value per joint (see module doc)."""
+    steady = log.steady()
+    if steady.sum() < 2:
+        steady = np.ones_like(steady)  # a run shorter than one cycle: use all of it
+    err = np.degrees(log.q - log.q_r)
+    err_d = np.degrees(log.q - log.q_d)
+    tau_steady = log.tau[steady]
+    out = {
+        "rms_error_deg": _rms(err),
+        "max_abs_error_deg": np.max(np.abs(err), axis=0),
+        "rms_error_steady_deg": _rms(err[steady]),
+        "mean_abs_error_steady_deg": np.mean(np.abs(err[steady]), axis=0),
+        "rms_error_desired_deg": _rms(err_d[steady]),
+        "mean_abs_error_desired_deg": np.mean(np.abs(err_d[steady]), axis=0),
+        "interaction_rms_nm": _rms(log.tau_e[steady]),
+        "interaction_peak_nm": np.max(np.abs(log.tau_e), axis=0),
+        "torque_rms_nm": _rms(tau_steady),
+        "torque_peak_nm": np.max(np.abs(log.tau), axis=0),
+        "saturation_fraction": np.mean(np.abs(log.tau_cmd) >= log.effort_limit, axis=0),
+        "chattering": np.mean(np.abs(np.diff(tau_steady, axis=0)), axis=0) / log.dt,
+        "observer_rms_velocity_error": _rms(log.z2[steady] - log.qd[steady]),
+    }
+    return {key: [float(x) for x in out[key]] for key in METRIC_KEYS}
+
+
+#: The keys of :func:`safety_metrics`.
+SAFETY_KEYS = (
+    "safety_stops",
+    "first_stop_s",
+    "first_stop_kind",
+    "first_stop_joint",
+    "velocity_limit_events",
+    "initial_torque_nm",
+    "torque_rate_peak_first_second",
+)
+
+
+def safety_metrics(log: RunLog) -> dict[str, object]:
+    """What a clinical-engineering review asks first about one run.
+
+    Keys: ``safety_stops`` (number of supervisor events that stopped the robot),
+    ``first_stop_s`` / ``first_stop_kind`` / ``first_stop_joint`` (None without a stop),
+    ``velocity_limit_events`` (URDF velocity-limit crossings reported), ``initial_torque_nm``
+    (|τ_0| per joint: the step a drive starting from zero would make) and
+    ``torque_rate_peak_first_second`` (max |τ_{k+1} − τ_k|/dt over t < 1 s per joint [N·m/s],
+    applied torque).
+    """
+    stops = log.stops
+    first = stops[0] if stops else None
+    early = log.t < 1.0
+    tau = log.tau[early]
+    rate = (
+        np.max(np.abs(np.diff(tau, axis=0)), axis=0) / log.dt
+        if len(tau) > 1
+        else np.zeros(log.tau.shape[1])  # one value per joint, as for a longer run
+    )
+    return {
+        "safety_stops": len(stops),
+        "first_stop_s": None if first is None else float(first["time"]),
+        "first_stop_kind": None if first is None else first["kind"],
+        "first_stop_joint": None if first is None else first["joint"],
+        "velocity_limit_events": sum(1 for e in log.events if e["kind"] == "velocity_limit"),
+        "initial_torque_nm": [float(x) for x in np.abs(log.tau[0])],
+        "torque_rate_peak_first_second": [float(x) for x in rate],
+    }
+
+
+#: The keys of :func:`effort_metrics` (per joint).
+EFFORT_KEYS = (
+    "patient_work_per_cycle_j",
+    "patient_positive_work_per_cycle_j",
+    "patient_power_peak_w",
+    "robot_work_per_cycle_j",
+    "robot_assist_fraction",
+    "robot_resist_fraction",
+)
+
+
+def effort_metrics(log: RunLog, power_deadband_w: float = 0.01) -> dict[str, list[float]]:
+    r"""The patient's and the robot's mechanical effort per joint, over whole gait cycles.
+
+    The patient's power on joint j is P_h = τ_e,j θ̇_j (the cuff torque, which with the limb's
+    inertia lumped into the links is the patient's muscle torque, times the joint velocity); the
+    robot's is P_r = τ_j θ̇_j (applied torque). Works are ∫ P dt (rectangle rule on the grid)
+    over the whole cycles of the run, divided by their number (all of the run if it is shorter
+    than a cycle). The robot *assists* at a tick where P_r > ε and *resists* where P_r < −ε
+    (ε = ``power_deadband_w``); the two fractions need not sum to one (|P_r| ≤ ε is neither).
+    "Assist as needed" shows as a small assist fraction and a large patient work.
+    """
+    cycles = int(np.floor((log.t[-1] + log.dt) / log.period + 1e-9))
+    whole = log.t < cycles * log.period if cycles >= 1 else np.ones_like(log.t, dtype=bool)
+    count = max(cycles, 1)
+    p_h = (log.tau_e * log.qd)[whole]
+    p_r = (log.tau * log.qd)[whole]
+    out = {
+        "patient_work_per_cycle_j": p_h.sum(axis=0) * log.dt / count,
+        "patient_positive_work_per_cycle_j": np.clip(p_h, 0.0, None).sum(axis=0) * log.dt / count,
+        "patient_power_peak_w": np.max(np.abs(p_h), axis=0),
+        "robot_work_per_cycle_j": p_r.sum(axis=0) * log.dt / count,
+        "robot_assist_fraction": np.mean(p_r > power_deadband_w, axis=0),
+        "robot_resist_fraction": np.mean(p_r < -power_deadband_w, axis=0),
+    }
+    return {key: [float(x) for x in out[key]] for key in EFFORT_KEYS}
+
+
+#: The keys of :func:`stop_metrics`.
+STOP_KEYS = ("stopped_at_s", "stop_kind", "stop_joint", "metrics_before_stop")
+
+
+def truncated(log: RunLog, stop: int) -> RunLog:
+    """The log of the ticks ``[0, stop)`` (every signal on the grid cut, the events kept)."""
+    k = len(log.t)
+    cut = {
+        f.name: getattr(log, f.name)[:stop]
+        for f in fields(log)
+        if isinstance(getattr(log, f.name), np.ndarray) and getattr(log, f.name).shape[:1] == (k,)
+    }
+    extra = {key: v[:stop] for key, v in log.extra.items() if v.shape[:1] == (k,)}
+    return replace(log, extra=extra, **cut)
+
+
+def stop_metrics(log: RunLog) -> dict[str, object]:
+    """The first safety stop of a run and the measures of the controller before it.
+
+    Keys: ``stopped_at_s`` [s], ``stop_kind`` and ``stop_joint`` of the first event that stopped
+    the robot (None without a stop) and ``metrics_before_stop``: :func:`compute_metrics` over the
+    ticks t < t_stop, the last ones with the controller's torque (steady: after the first cycle,
+    or all of them when the stop comes within it); None without a stop or with fewer than two
+    ticks before it.
+    """
+    stops = log.stops
+    if not stops:
+        return dict.fromkeys(STOP_KEYS)
+    first = stops[0]
+    before = int(np.searchsorted(log.t, float(first["time"]), side="left"))
+    return {
+        "stopped_at_s": float(first["time"]),
+        "stop_kind": first["kind"],
+        "stop_joint": first["joint"],
+        "metrics_before_stop": compute_metrics(truncated(log, before)) if before >= 2 else None,
+    }

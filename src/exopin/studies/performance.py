@@ -1,0 +1,388 @@
+"""What exopin costs: per-step costs of each controller, closed loops against a bare Pinocchio loop.
+
+The headline figure is the ratio of a full closed loop's cost per simulated second (controller,
+observer, impedance loop, patient, sensors, RK4 plant at 1 ms, logging) to that of a *bare
+reference loop* measured in the same process: Pinocchio's ABA integrated by RK4 at 1 ms under a
+PD-plus-gravity law, written as plainly as possible (:func:`bare_loop`).
+
+Every figure is the median of repeated measurements (``time.perf_counter``); timing is only ever
+reported, never asserted in a test.
+"""
+
+from __future__ import annotations
+
+import statistics
+import time
+from collections.abc import Callable, Mapping
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from exopin.control import Measurement
+from exopin.io.config import load_config
+from exopin.scenario import (
+    CONTROLLER_NAMES,
+    build_impedance,
+    build_reference,
+    build_robot,
+    build_world,
+    impedance_table,
+    make_controller,
+    uses_impedance,
+)
+from exopin.simulation.loop import World, run
+
+
+def median_time(fn: Callable[[], Any], repeats: int = 5) -> float:
+    """Median wall time [s] of ``repeats`` calls of ``fn``."""
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - start)
+    return statistics.median(times)
+
+
+def min_time(fn: Callable[[], Any], repeats: int = 5) -> float:
+    """Smallest wall time [s] of ``repeats`` calls of ``fn``.
+
+    What the code costs when nothing else on the machine interrupts it; the median moves with
+    the load of a shared machine.
+    """
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - start)
+    return min(times)
+
+
+def bare_loop(world: World, kp: float = 625.0, kv: float = 50.0) -> np.ndarray:
+    """The reference loop: PD plus gravity on the true model, ABA and RK4 at the control period.
+
+    τ = K_p(θ_d − θ) + K_v(θ̇_d − θ̇) + G(θ), held over each step; returns the final state.
+    """
+    model = world.true_model
+    data = model.createData()
+    q, v = world.q0.copy(), world.v0.copy()
+    h = world.dt
+    for k in range(len(world.t)):
+        tau = kp * (world.q_d[k] - q) + kv * (world.qd_d[k] - v)
+        tau += pin.computeGeneralizedGravity(model, data, q)
+        a1 = pin.aba(model, data, q, v, tau)
+        a2 = pin.aba(model, data, q + 0.5 * h * v, v + 0.5 * h * a1, tau)
+        a3 = pin.aba(model, data, q + 0.5 * h * (v + 0.5 * h * a1), v + 0.5 * h * a2, tau)
+        a4 = pin.aba(model, data, q + h * (v + 0.5 * h * a2), v + h * a3, tau)
+        q = q + h * v + h * h / 6.0 * (a1 + a2 + a3)
+        v = v + h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+    return np.concatenate([q, v])
+
+
+def step_costs(config: dict, calls: int = 5000) -> dict[str, float]:
+    """Cost of one step [µs] (median of 5 batches) of each controller, the observer, the patient."""
+    robot = build_robot(config)
+    reference = build_reference(config, robot)
+    world = build_world(config, robot, reference)
+    design = build_impedance(config, robot, reference.period)
+    table = impedance_table(design, reference.period, world.dt)
+    m = Measurement(robot.n)
+    m.q[:], m.qd[:] = world.q0, world.v0
+    m.q_ref[:], m.qd_ref[:], m.qdd_ref[:] = world.q_d[0], world.qd_d[0], world.qdd_d[0]
+    out: dict[str, float] = {}
+    for name in CONTROLLER_NAMES:
+        ctrl = make_controller(name, robot, config, table if uses_impedance(name) else None)
+        ctrl.reset(world.dt)
+
+        def batch(ctrl=ctrl):
+            for i in range(calls):
+                m.t = i * world.dt
+                ctrl.step(m)
+
+        out[name] = 1e6 * median_time(batch) / calls
+    observer = world.make_observer()
+    observer.reset(world.q0)
+    tau = np.zeros(robot.n)
+    observer_batch = [observer.update(world.q0, tau) for _ in range(calls)]
+    del observer_batch
+    out["observer"] = (
+        1e6 * median_time(lambda: [observer.update(world.q0, tau) for _ in range(calls)]) / calls
+    )
+    patient = world.patient
+    out["patient"] = (
+        1e6
+        * median_time(lambda: [patient.torque_at(i, world.q0, world.v0) for i in range(calls)])
+        / calls
+    )
+    out["impedance loop (IMP-ASMC − ASMC)"] = out["imp-asmc"] - out["asmc"]
+    return out
+
+
+def loop_costs(
+    config: dict,
+    duration: float = 5.0,
+    repeats: int = 3,
+    controllers: tuple[str, ...] = CONTROLLER_NAMES,
+) -> dict[str, float]:
+    """Wall seconds per simulated second of each closed loop and of the bare reference loop."""
+    config = {**config, "scenario": {**config["scenario"], "duration": duration}}
+    robot = build_robot(config)
+    reference = build_reference(config, robot)
+    world = build_world(config, robot, reference)
+    design = build_impedance(config, robot, reference.period)
+    table = impedance_table(design, reference.period, world.dt)
+    bare_loop(world)  # warm-up: first calls into Pinocchio, BLAS and the allocator
+    out = {"bare": median_time(lambda: bare_loop(world), repeats) / duration}
+    for name in controllers:
+        ctrl = make_controller(name, robot, config, table if uses_impedance(name) else None)
+        run(world, ctrl)  # warm-up
+        out[name] = median_time(lambda ctrl=ctrl: run(world, ctrl), repeats) / duration
+    return out
+
+
+def sampled_worlds(config: dict, count: int, name: str = "imp-asmc") -> tuple[list, list]:
+    """``count`` sampled worlds of the robustness study and their controllers ``name``.
+
+    The samples' plants, patients and noise differ: what one batch of a study advances.
+    """
+    from exopin.simulation.comparison import assemble_run
+    from exopin.studies.sampling import draw_samples
+
+    robot = build_robot(config)
+    reference = build_reference(config, robot)
+    table = None
+    if uses_impedance(name):
+        world = build_world(config, robot, reference)
+        design = build_impedance(config, robot, reference.period)
+        table = impedance_table(design, reference.period, world.dt)
+    worlds, controllers = [], []
+    for sample in draw_samples(config, robot.joint_names, 0, count):
+        world, controller = assemble_run(
+            sample.apply(config), name, robot=robot, reference=reference, impedance=table
+        )
+        worlds.append(world)
+        controllers.append(controller)
+    return worlds, controllers
+
+
+def batch_costs(
+    config: dict,
+    sizes: tuple[int, ...] = (1, 8, 64, 256),
+    duration: float = 2.0,
+    name: str = "imp-asmc",
+    repeats: int = 3,
+) -> dict[str, Any]:
+    """Wall seconds per world and simulated second of batches of ``sizes`` runs, and the bare loop.
+
+    Each batch holds different sampled worlds (the robustness study's samples); the bare loop
+    (:func:`bare_loop`) and the single run (:func:`run`) are timed in the same process on the
+    first world, interleaved with the batches, each the minimum over ``repeats`` rounds.
+
+    Returns:
+        ``bare`` and ``single`` [s per simulated s], ``per_world`` {B: s per world and simulated
+        s}, their ratios to the bare loop, and ``bytes_per_run``: the memory a batch's run holds
+        (its logs and stacked inputs, measured by tracemalloc at B = 8).
+    """
+    import tracemalloc
+
+    from exopin.simulation.loop import run_batch
+
+    config = {**config, "scenario": {**config["scenario"], "duration": duration}}
+    worlds, controllers = sampled_worlds(config, max(sizes), name)
+    bare_loop(worlds[0])  # warm-up: first calls into Pinocchio, BLAS and the allocator
+    run_batch(worlds[:2], controllers[:2])
+    bare, single, per_world = [], [], {size: [] for size in sizes}
+    for _ in range(repeats):  # interleaved, so that a change of the machine's load shows in all
+        bare.append(min_time(lambda: bare_loop(worlds[0]), 2) / duration)
+        single.append(min_time(lambda: run(worlds[0], controllers[0]), 2) / duration)
+        for size in sizes:
+            wall = min_time(lambda s=size: run_batch(worlds[:s], controllers[:s]), 1)
+            per_world[size].append(wall / duration / size)
+    bare_s, single = min(bare), min(single)
+    per_world = {size: min(values) for size, values in per_world.items()}
+    tracemalloc.start()
+    run_batch(worlds[:8], controllers[:8])
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    return {
+        "controller": name,
+        "duration_s": duration,
+        "bare": bare_s,
+        "bare_samples": bare,
+        "repeats": repeats,
+        "single": single,
+        "single_ratio": single / bare_s,
+        "per_world": per_world,
+        "per_world_ratio": {size: value / bare_s for size, value in per_world.items()},
+        "bytes_per_run": peak / 8,
+        "bytes_per_run_and_simulated_s": peak / 8 / duration,
+    }
+
+
+def plant_call_costs(config: dict, batch: int = 64, calls: int = 200) -> dict[str, float]:
+    """µs per ABA of B different sampled plants, two ways.
+
+    A loop of ``pinocchio.aba`` over their models, against ``pinocchio.abaInParallel`` on a
+    ModelPool (one model for every column: what it can do; it takes one model per thread, not
+    one per column, so it cannot integrate B different plants).
+    """
+    worlds, _ = sampled_worlds(config, batch, "ctc")
+    models = [w.true_model for w in worlds]
+    datas = [m.createData() for m in models]
+    rng = np.random.default_rng(0)
+    q, v, tau = (rng.normal(size=(batch, models[0].nv)) for _ in range(3))
+
+    def loop():
+        return np.array([pin.aba(*a) for a in zip(models, datas, q, v, tau, strict=True)])
+
+    out = {"loop_of_aba_us": 1e6 * median_time(lambda: [loop() for _ in range(calls)]) / calls}
+    out["loop_of_aba_us"] /= batch
+    if hasattr(pin, "abaInParallel"):
+        Q, V, T = (np.asfortranarray(a.T) for a in (q, v, tau))
+        res = np.zeros_like(Q)
+        for threads in (1, 2):
+            pool = pin.ModelPool(models[0], threads)
+
+            def parallel(pool=pool, threads=threads):
+                pin.abaInParallel(threads, pool, Q, V, T, res)
+
+            cost = median_time(lambda f=parallel: [f() for _ in range(calls)]) / calls
+            out[f"abaInParallel_{threads}_threads_one_model_us"] = 1e6 * cost / batch
+    return out
+
+
+def study_throughput(
+    config: dict,
+    workers: tuple[int, ...] = (1, 2),
+    samples: int = 8,
+    duration: float = 10.0,
+    batch: int | None = None,
+) -> dict[int, dict[str, float]]:
+    """Simulated seconds per wall second of a robustness study on 1 and 2 local workers.
+
+    Every controller, both gaits, ``samples`` samples of ``duration`` s, through batches.
+    """
+    from exopin.simulation.resources import DEFAULT_BATCH
+    from exopin.studies import Study, open_backend, run_study
+
+    config = {**config, "scenario": {**config["scenario"], "duration": duration}}
+    study = Study(config, CONTROLLER_NAMES, samples=samples, seed=0)
+    out = {}
+    for count in workers:
+        with open_backend(count) as backend:
+            start = time.perf_counter()
+            result = run_study(study, backend=backend, batch=batch or DEFAULT_BATCH)
+            wall = time.perf_counter() - start
+        simulated = sum(r.simulated_s for r in result.results)
+        out[count] = {"wall_s": wall, "simulated_s": simulated, "throughput": simulated / wall}
+    return out
+
+
+def tuning_wall_time(config: dict, workers: int = 2, name: str = "asmc") -> dict[str, float]:
+    """Wall time of a 512-simulation tuning of one controller.
+
+    tune.py's defaults: 32 trials × 8 training samples × 2 gaits of 3.3 s, then the rule and the
+    tuned gains on 2 × 8 held-out 10 s runs.
+    """
+    from exopin.studies import open_backend
+    from exopin.studies.tuning import TuningSettings, tune_controller
+
+    settings = TuningSettings()
+    with open_backend(workers) as backend:
+        start = time.perf_counter()
+        tuning = tune_controller(name, config, settings, backend=backend)
+        wall = time.perf_counter() - start
+    return {
+        "controller": name,
+        "simulations": tuning.simulations,
+        "wall_s": wall,
+        "workers": workers,
+    }
+
+
+def _verdict(value: float | None, bound: float) -> str:
+    if value is None:
+        return "not measured"
+    return "met" if value <= bound else f"**missed** ({value / bound:.1f}× the bound)"
+
+
+def performance_markdown(
+    result: Mapping[str, Any], targets: Mapping[str, float], command: str
+) -> str:
+    """The README's performance table from one run of ``scripts/benchmark.py`` (its JSON)."""
+    batch = result["batch"]
+    ratio = batch["per_world_ratio"]
+    study = result.get("study", {})
+    two = study.get(2) or study.get("2")
+    one = study.get(1) or study.get("1")
+    paper = result.get("paper_reproduction_s")
+    tuning = result.get("tuning")
+    load = result["machine"]
+    lines = [
+        f"Measured by `{command}` (Python {load['python']}, {load['cpus']} CPUs; load average "
+        f"{load['load_average_at_start'][0]:.2f} at the start, "
+        f"{load['load_average_at_end'][0]:.2f} at the end). Ratios are against the bare loop "
+        f"(Pinocchio ABA + RK4 at 1 ms under PD plus gravity, "
+        f"{1e6 * batch['bare'] / 1000:.1f} µs a tick) timed in the same run.",
+        "",
+        "| what | measured | target |",
+        "|---|---|---|",
+        f"| single run (B = 1), IMP-ASMC, per simulated second | {batch['single']:.4f} s = "
+        f"{batch['single_ratio']:.2f}× bare | ≤ {targets['single']:g}×: "
+        f"{_verdict(batch['single_ratio'], targets['single'])} |",
+    ]
+    for size in sorted(batch["per_world"], key=int):
+        bound = targets["batch64"] if int(size) == 64 else None
+        cell = f"≤ {bound:g}×: {_verdict(ratio[size], bound)}" if bound else ""
+        lines.append(
+            f"| batch B = {size}, per world and simulated second | "
+            f"{batch['per_world'][size]:.5f} s = {ratio[size]:.3f}× bare | {cell} |"
+        )
+    if one and two:
+        runs = result["study_samples"] * 7 * 2
+        lines.append(
+            f"| robustness study ({result['study_samples']} samples × 7 controllers × 2 gaits × "
+            f"10 s = {runs} runs), simulated s per wall s | 1 worker {one['throughput']:.1f}, "
+            f"2 workers {two['throughput']:.1f} | |"
+        )
+        if result["study_samples"] == 100:
+            lines.append(
+                f"| the 1,400-run study on 2 workers | {two['wall_s']:.0f} s | "
+                f"≤ {targets['study_s']:g} s: {_verdict(two['wall_s'], targets['study_s'])} |"
+            )
+    if tuning:
+        lines.append(
+            f"| tuning of {tuning['controller']}: {tuning['simulations']} training simulations "
+            f"(+ 32 held-out), {tuning['workers']} workers | {tuning['wall_s']:.1f} s | "
+            f"≤ {targets['tuning_s']:g} s: {_verdict(tuning['wall_s'], targets['tuning_s'])} |"
+        )
+    if paper is not None:
+        lines.append(
+            f"| paper reproduction (7 controllers × 2 gaits × 10 s, figures) | {paper:.1f} s | "
+            f"≤ {targets['paper_s']:g} s: {_verdict(paper, targets['paper_s'])} |"
+        )
+    aba = result["aba_us"]
+    floor = 4 * aba["loop_of_aba_us"] * 1e-6 / (batch["bare"] / 1000.0)
+    lines += [
+        "",
+        f"The plant alone sets a floor for a batch: four ABA calls per run and tick (RK4), "
+        f"{aba['loop_of_aba_us']:.2f} µs each from Python on each run's own model, are "
+        f"{4 * aba['loop_of_aba_us']:.1f} µs = {floor:.2f}× the bare loop's tick (which makes "
+        "the same four calls on one model plus its PD law), so a batched loop cannot reach "
+        "0.25× with one `pinocchio.aba` per run.",
+        "",
+        f"One ABA of 64 different sampled plants costs {aba['loop_of_aba_us']:.2f} µs per plant "
+        "as a loop of `pinocchio.aba` over their models; `pinocchio.abaInParallel` takes one "
+        "model per thread, not per column, so it cannot integrate different plants (on one "
+        f"model it costs {aba.get('abaInParallel_1_threads_one_model_us', float('nan')):.2f} µs "
+        "per column with one thread). A batch's run holds "
+        f"{batch['bytes_per_run_and_simulated_s'] / 1e6:.2f} MB per simulated second (its logs "
+        "and stacked inputs; a study keeps only the metrics).",
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def default_config() -> dict:
+    """The shipped scenario."""
+    return load_config()
