@@ -258,23 +258,69 @@ class _Batch:
                 grid.append(a)
         return tuple(_stack_grid(g) for g in grids)
 
-    def simulate(self) -> list[RunLog | SimulationDiverged]:
-        """Run the loop over the grid; return each run's log or its divergence."""
-        B, n, K, dt = self.B, self.robot.n, len(self.t), self.dt
-        plant, observer, controller = self.plant, self.observer, self.controller
-        robot, worlds = self.robot, self.worlds
-        controller.reset(dt)
-        self.patient.reset()
+    def _allocate_logs(self, K: int) -> tuple[dict, list, list, np.ndarray | None]:
+        """The logs of K ticks: the signals, the controllers' own, the impedance loops', passive.
+
+        Returns ``(log, extra_logs, imp_logs, log_passive)``: ``log`` by signal name, (K, B, n)
+        each; ``extra_logs`` the controllers' signals (ASMC's S...) per group of one kind as
+        ``(rows, name, array, getter)``; ``imp_logs`` ξ, ξ̇, the measured τ_e and the tank of
+        each impedance group as ``(rows, part, logs)``; the passive joints' angles or None.
+        """
+        B, n, robot = self.B, self.robot.n, self.robot
         log = {name: np.empty((K, B, n)) for name in SIGNALS}
-        log_q, log_qd, log_qr, log_qdr = log["q"], log["qd"], log["q_r"], log["qd_r"]
-        log_tau, log_cmd, log_te = log["tau"], log["tau_cmd"], log["tau_e"]
-        log_z1, log_z2, log_z3 = log["z1"], log["z2"], log["z3"]
-        # Signals of the controllers (ASMC's S...), per group of one kind: (rows, name, log).
         extra_logs = [
             (rows, name, np.empty((K, rows.stop - rows.start, n)), getter)
             for part, rows in self.parts
             for name, getter in _loggable(part).items()
         ]
+        imp_logs = []
+        if self.log_impedance:
+            for part, rows in self._impedance_parts():
+                size = rows.stop - rows.start
+                logs = {key: np.empty((K, size, n)) for key in ("xi", "xi_dot", "tau_e_meas")}
+                logs["tank_energy"] = np.empty((K, size))
+                imp_logs.append((rows, part, logs))
+        log_passive = np.empty((K, B, len(robot.passive))) if robot.passive else None
+        return log, extra_logs, imp_logs, log_passive
+
+    def _impedance_parts(self) -> list[tuple[ImpedanceController, slice]]:
+        return [(p, r) for p, r in self.parts if isinstance(p, ImpedanceController)]
+
+    def _engage(self, q_meas: np.ndarray) -> None:
+        """Engage the loop at the first measurement ``q_meas``: filters, supervisor, observer.
+
+        The controllers and the patient are reset before (:meth:`simulate`), as the logs are
+        allocated and the reference is shaped.
+        """
+        dt, worlds = self.dt, self.worlds
+        for part, rows in self._impedance_parts():
+            part.reference_filter = None
+            if self.has_limits:
+                stacked = [w.motion_limits for w in worlds[rows]]
+                part.reference_filter = type(stacked[0]).stack(stacked).apply
+        if self.supervisor is not None:
+            self.supervisor.reset(dt)
+        if self.actuator is not None:
+            self.actuator.reset()
+        # Warm start (the default): the observer begins at the first measurement with the
+        # reference's velocity, the best prior a controller has when it engages on a leg already
+        # moving along θ_d; [observer] initial_estimate / initial_velocity_offset start ẑ2
+        # elsewhere (scenario/world.py). θ̇_d(0) = θ̇_ref(0): the blend has ḃ(0) = 0.
+        start = np.stack(
+            [w.qd_d[0] if w.observer_velocity0 is None else w.observer_velocity0 for w in worlds]
+        )
+        self.observer.reset(q_meas, start)
+
+    def simulate(self) -> list[RunLog | SimulationDiverged]:
+        """Run the loop over the grid; return each run's log or its divergence."""
+        B, n, K = self.B, self.robot.n, len(self.t)
+        plant, observer, controller = self.plant, self.observer, self.controller
+        controller.reset(self.dt)
+        self.patient.reset()
+        log, extra_logs, imp_logs, log_passive = self._allocate_logs(K)
+        log_q, log_qd, log_qr, log_qdr = log["q"], log["qd"], log["q_r"], log["qd_r"]
+        log_tau, log_cmd, log_te = log["tau"], log["tau_cmd"], log["tau_e"]
+        log_z1, log_z2, log_z3 = log["z1"], log["z2"], log["z3"]
         m = Measurement(n, B)
         m_q, m_qd, m_qref, m_qdref, m_qddref = m.q, m.qd, m.q_ref, m.qd_ref, m.qdd_ref
         m_tau_e, m_tau_prev = m.tau_e, m.tau_prev
@@ -294,33 +340,8 @@ class _Batch:
         active_state = plant.active_state
         measure(active_state()[0], 0)
         q_d, qd_d, qdd_d = self._references(q_meas)
-        impedance_parts = [(p, r) for p, r in self.parts if isinstance(p, ImpedanceController)]
-        for part, rows in impedance_parts:
-            part.reference_filter = None
-            if self.has_limits:
-                stacked = [w.motion_limits for w in worlds[rows]]
-                part.reference_filter = type(stacked[0]).stack(stacked).apply
+        self._engage(q_meas)
         supervisor, actuator = self.supervisor, self.actuator
-        if supervisor is not None:
-            supervisor.reset(dt)
-        if actuator is not None:
-            actuator.reset()
-        # ξ, ξ̇, the measured τ_e and the tank of each impedance group: (rows, part, logs).
-        imp_logs = []
-        if self.log_impedance:
-            for part, rows in impedance_parts:
-                size = rows.stop - rows.start
-                logs = {key: np.empty((K, size, n)) for key in ("xi", "xi_dot", "tau_e_meas")}
-                logs["tank_energy"] = np.empty((K, size))
-                imp_logs.append((rows, part, logs))
-        # Warm start (the default): the observer begins at the first measurement with the
-        # reference's velocity, the best prior a controller has when it engages on a leg already
-        # moving along θ_d; [observer] initial_estimate / initial_velocity_offset start ẑ2
-        # elsewhere (scenario/world.py). θ̇_d(0) = θ̇_ref(0): the blend has ḃ(0) = 0.
-        start = np.stack(
-            [w.qd_d[0] if w.observer_velocity0 is None else w.observer_velocity0 for w in worlds]
-        )
-        observer.reset(q_meas, start)
         z1, z2, z3 = observer.z1, observer.z2, observer.z3
         limit2, ideal = self.limit2, self.ideal
         times = self.t.tolist()  # Python floats: arithmetic on them is cheap in the step functions
@@ -332,8 +353,7 @@ class _Batch:
         )
         outcome: list[SimulationDiverged | None] = [None] * B
         running = np.ones(B, dtype=bool)
-        passive_index = robot.passive_index if robot.passive else None
-        log_passive = np.empty((K, B, len(robot.passive))) if robot.passive else None
+        passive_index = self.robot.passive_index if log_passive is not None else None
         tau_e = np.empty((B, n))
         wall_start = time.perf_counter()
         for k in range(K):
@@ -393,6 +413,11 @@ class _Batch:
                 applied = plant.saturate(tau_cmd)
             update(q_meas, applied)  # Euler step: the estimates now predict t_{k+1}
         wall = (time.perf_counter() - wall_start) / B
+        return self._collect(log, extra_logs, imp_logs, log_passive, outcome, wall)
+
+    def _collect(self, log, extra_logs, imp_logs, log_passive, outcome, wall: float) -> list:
+        """Each run's :class:`RunLog` (or its divergence) from the batch's logs."""
+        B = self.B
         extra: list[dict[str, np.ndarray]] = [{} for _ in range(B)]
         for rows, name, array, _ in extra_logs:
             for b in range(rows.start, rows.stop):
@@ -405,6 +430,7 @@ class _Batch:
                 extra[b].update(
                     {key: np.ascontiguousarray(a[:, b - rows.start]) for key, a in logs.items()}
                 )
+        supervisor = self.supervisor
         events = [[] for _ in range(B)] if supervisor is None else _events_per_run(supervisor, B)
         return [
             outcome[b] if outcome[b] is not None else self._log(b, log, extra[b], events[b], wall)
