@@ -76,78 +76,16 @@ def build_world(
     )
     q_d, qd_d, qdd_d = reference.evaluate(t)
 
-    pat = config["patient"]
-    kind = pat["model"]
-    if kind == "active":
-        intent = PatientIntent(
-            reference,
-            amplitude_scale=joints(pat["amplitude_scale"], "patient.amplitude_scale"),
-            lag_s=float(pat["lag_fraction"]) * reference.period,
-        )
-        patient = ActivePatient(
-            intent,
-            K_h=joints(pat["stiffness"], "patient.stiffness") * size,
-            B_h=joints(pat["damping"], "patient.damping") * size,
-        )
-        q_h = intent.evaluate(t)[0]
-    elif kind == "passive":
-        patient = PassivePatient(n)
-        q_h = q_d.copy()
-    else:
-        raise ConfigError(f"patient.model = {kind!r} must be 'active' or 'passive'")
-    resist = joints(pat.get("resist_torque", 0.0), "patient.resist_torque")
-    if np.any(resist != 0.0):
-        patient = ResistingPatient(
-            patient,
-            resist,
-            start=float(pat.get("resist_start", 0.0)),
-            duration=float(pat.get("resist_duration", 0.3)),
-            rise=float(pat.get("resist_rise", 0.0)),
-        )
-    patient.prepare(t)
+    patient, q_h = _patient(config["patient"], reference, t, q_d, joints, size)
+    tau_d = _disturbance(config["disturbance"], t, joints, drive, dist_rng)
+    sensors, encoder_noise, cuff_noise = _sensors(config["noise"], steps, n, noise_rng)
 
-    dist = config["disturbance"]
-    disturbance = Disturbance(
-        joints(dist["amplitude"], "disturbance.amplitude") * drive,
-        rng=dist_rng,
-        freq_range=tuple(dist["frequencies_hz"]),
-        noise_fraction=float(dist["noise_fraction"]),
-        noise_cutoff_hz=float(dist["noise_cutoff_hz"]),
-    )
-    tau_d = disturbance.sample(t)
-
-    noise = config["noise"]
-    counts = int(noise["encoder_counts"])
-    sensors = SensorNoise(
-        encoder_std=np.radians(float(noise["encoder_std_deg"])),
-        cuff_std=float(noise["cuff_std"]),
-        counts_per_rev=counts if counts > 0 else None,
-        rng=noise_rng,
-    )
-    encoder_noise = sensors.sample_encoder(steps, n)
-    cuff_noise = sensors.sample_cuff(steps, n)
-
-    obs = config["observer"]
-    b0 = joints(obs["b0"], "observer.b0") if "b0" in obs else nominal_b0(robot.model)
-    omega0 = joints(obs["omega0"], "observer.omega0")
-    h = float(obs["h"])
-
-    def make_observer() -> ExtendedStateObserver:
-        return ExtendedStateObserver(b0, omega0, h, dt)
-
-    make_observer()  # validate the observer's parameters now, not in the middle of a run
-    velocity0 = _observer_velocity0(obs, qd_d[0], joints)
+    make_observer, velocity0 = _observer(config["observer"], robot, joints, dt, qd_d[0])
 
     offset = np.radians(joints(sc["initial_offset_deg"], "scenario.initial_offset_deg"))
     limits, smooth, supervisor = _safety(config, robot, joints, size, scales.inertia)
     check_reference_range(config, robot, reference, limits, supervisor)
-    act = config.get("actuator", {})
-    actuator = Actuator(n, dt, int(act.get("delay_ticks", 0)), float(act.get("bandwidth_hz", 0.0)))
-    viscous = joints(act.get("viscous", 0.0), "actuator.viscous")
-    coulomb = joints(act.get("coulomb", 0.0), "actuator.coulomb")
-    friction = None
-    if np.any(viscous != 0.0) or np.any(coulomb != 0.0):
-        friction = (viscous, coulomb, float(act.get("coulomb_velocity", 0.01)))
+    actuator, friction = _actuator(config.get("actuator", {}), n, dt, joints)
     return World(
         robot=robot,
         true_model=perturbation.model,
@@ -172,10 +110,91 @@ def build_world(
         motion_limits=limits,
         smooth_start=smooth,
         supervisor=supervisor,
-        actuator=None if actuator.identity else actuator,
+        actuator=actuator,
         friction=friction,
         observer_velocity0=velocity0,
     )
+
+
+def _patient(pat, reference, t, q_d, joints, size):
+    """The patient of ``[patient]`` prepared on the grid ``t``, and its intent θ_h there."""
+    kind = pat["model"]
+    if kind == "active":
+        intent = PatientIntent(
+            reference,
+            amplitude_scale=joints(pat["amplitude_scale"], "patient.amplitude_scale"),
+            lag_s=float(pat["lag_fraction"]) * reference.period,
+        )
+        patient = ActivePatient(
+            intent,
+            K_h=joints(pat["stiffness"], "patient.stiffness") * size,
+            B_h=joints(pat["damping"], "patient.damping") * size,
+        )
+        q_h = intent.evaluate(t)[0]
+    elif kind == "passive":
+        patient = PassivePatient(len(size))
+        q_h = q_d.copy()
+    else:
+        raise ConfigError(f"patient.model = {kind!r} must be 'active' or 'passive'")
+    resist = joints(pat.get("resist_torque", 0.0), "patient.resist_torque")
+    if np.any(resist != 0.0):
+        patient = ResistingPatient(
+            patient,
+            resist,
+            start=float(pat.get("resist_start", 0.0)),
+            duration=float(pat.get("resist_duration", 0.3)),
+            rise=float(pat.get("resist_rise", 0.0)),
+        )
+    patient.prepare(t)
+    return patient, q_h
+
+
+def _disturbance(dist, t, joints, drive, rng) -> np.ndarray:
+    """The bounded disturbance torque of ``[disturbance]`` on the grid ``t``."""
+    disturbance = Disturbance(
+        joints(dist["amplitude"], "disturbance.amplitude") * drive,
+        rng=rng,
+        freq_range=tuple(dist["frequencies_hz"]),
+        noise_fraction=float(dist["noise_fraction"]),
+        noise_cutoff_hz=float(dist["noise_cutoff_hz"]),
+    )
+    return disturbance.sample(t)
+
+
+def _sensors(noise, steps: int, n: int, rng):
+    """The sensors of ``[noise]`` and their encoder and cuff noise over ``steps`` ticks."""
+    counts = int(noise["encoder_counts"])
+    sensors = SensorNoise(
+        encoder_std=np.radians(float(noise["encoder_std_deg"])),
+        cuff_std=float(noise["cuff_std"]),
+        counts_per_rev=counts if counts > 0 else None,
+        rng=rng,
+    )
+    return sensors, sensors.sample_encoder(steps, n), sensors.sample_cuff(steps, n)
+
+
+def _observer(obs, robot, joints, dt: float, qd_d0: np.ndarray):
+    """The observer factory of ``[observer]`` (its parameters checked now) and ẑ2(0) or None."""
+    b0 = joints(obs["b0"], "observer.b0") if "b0" in obs else nominal_b0(robot.model)
+    omega0 = joints(obs["omega0"], "observer.omega0")
+    h = float(obs["h"])
+
+    def make_observer() -> ExtendedStateObserver:
+        return ExtendedStateObserver(b0, omega0, h, dt)
+
+    make_observer()  # validate the observer's parameters now, not in the middle of a run
+    return make_observer, _observer_velocity0(obs, qd_d0, joints)
+
+
+def _actuator(act, n: int, dt: float, joints):
+    """The drive of ``[actuator]`` (delay, bandwidth) and its friction, or None for each."""
+    actuator = Actuator(n, dt, int(act.get("delay_ticks", 0)), float(act.get("bandwidth_hz", 0.0)))
+    viscous = joints(act.get("viscous", 0.0), "actuator.viscous")
+    coulomb = joints(act.get("coulomb", 0.0), "actuator.coulomb")
+    friction = None
+    if np.any(viscous != 0.0) or np.any(coulomb != 0.0):
+        friction = (viscous, coulomb, float(act.get("coulomb_velocity", 0.01)))
+    return (None if actuator.identity else actuator), friction
 
 
 #: The observer's starting estimates (``[observer] initial_estimate``): ẑ2(0) = θ̇_d(0) or 0.
