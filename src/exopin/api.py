@@ -5,15 +5,16 @@ A :class:`Scenario` is a validated configuration — the shipped defaults, merge
 and keywords — with its robot and gait reference; :meth:`Scenario.run` runs controllers in it and
 returns :class:`Results`:
 
->>> import exopin
->>> scenario = exopin.Scenario(duration=0.5, seed=3)
->>> scenario.robot.joint_names
-('hip_abduction', 'hip_flexion', 'knee_flexion')
->>> results = scenario.run(["imp-asmc", "ctc"])
->>> list(results.metrics)
-['imp-asmc', 'ctc']
->>> len(results.metrics["ctc"]["rms_error_deg"])  # one value per joint
-3
+Examples:
+    >>> import exopin
+    >>> scenario = exopin.Scenario(duration=0.5, seed=3)
+    >>> scenario.robot.joint_names
+    ('hip_abduction', 'hip_flexion', 'knee_flexion')
+    >>> results = scenario.run(["imp-asmc", "ctc"])
+    >>> list(results.metrics)
+    ['imp-asmc', 'ctc']
+    >>> len(results.metrics["ctc"]["rms_error_deg"])  # one value per joint
+    3
 
 Every value a run uses is in :attr:`Scenario.config` (``exopin simulate --print-config`` prints
 the same, with where each value came from). Results are reproducible from the seed, bit for bit.
@@ -60,23 +61,23 @@ class Scenario:
             defaults; None: the shipped defaults only.
         overrides: any configuration value by dotted key, applied last
             (``{"patient.model": "passive", "controllers.asmc.lambda_": 2.0}``).
-        urdf: the exoskeleton: a URDF path or an example-robot-data model name (``robot.urdf``).
-        trajectory: ``"natural"``, ``"second"`` or a gait file (.csv, .mot, .sto).
-        duration: simulated time [s]. uncertainty: the plant's parameter uncertainty (a
-            fraction). seed: the seed of every random draw. patient: ``"active"`` or
-            ``"passive"``.
+        **keywords: the common settings by name (:data:`KEYWORDS`): ``urdf`` (a URDF path or an
+            example-robot-data model name), ``trajectory`` (``"natural"``, ``"second"`` or a gait
+            file: .csv, .mot, .sto), ``duration`` (simulated time [s]), ``uncertainty`` (the
+            plant's parameter uncertainty, a fraction), ``seed`` (of every random draw),
+            ``patient`` (``"active"`` or ``"passive"``).
 
     Raises:
         ConfigError: an unknown keyword or key, or a value out of its range (the message names
             it); a missing file.
 
-    >>> exopin.Scenario(duration=0.5, patient="passive").config["patient"]["model"]
-    'passive'
-    >>> exopin.Scenario(speed=2.0)
-    Traceback (most recent call last):
-    ...
-    exopin.errors.ConfigError: Scenario() got an unknown keyword 'speed'; use one of urdf, \
-trajectory, duration, uncertainty, seed, patient, or overrides={'dotted.key': value}
+    Examples:
+        >>> exopin.Scenario(duration=0.5, patient="passive").config["patient"]["model"]
+        'passive'
+        >>> exopin.Scenario(speed=2.0)
+        Traceback (most recent call last):
+        ...
+        exopin.errors.ConfigError: Scenario() got an unknown keyword 'speed'; use one of ...
     """
 
     def __init__(
@@ -143,9 +144,10 @@ trajectory, duration, uncertainty, seed, patient, or overrides={'dotted.key': va
             ConfigError: an unknown controller name. UncertifiedImpedance: the impedance fails its
                 certificate at this gait's period. SimulationDiverged: a run diverged.
 
-        >>> results = exopin.Scenario(duration=0.5).run("asmc")
-        >>> len(results.logs["asmc"].t)  # 0.5 s on the 1 kHz control grid
-        500
+        Examples:
+            >>> results = exopin.Scenario(duration=0.5).run("asmc")
+            >>> len(results.logs["asmc"].t)  # 0.5 s on the 1 kHz control grid
+            500
         """
         from exopin.scenario import parse_controllers
         from exopin.simulation.comparison import run_comparison
@@ -168,9 +170,10 @@ trajectory, duration, uncertainty, seed, patient, or overrides={'dotted.key': va
         Raises:
             InfeasibleImpedance, UncertifiedImpedance: the targets cannot be certified.
 
-        >>> design = exopin.Scenario().design_impedance()
-        >>> design.certified, design.joint_names == exopin.Scenario().robot.joint_names
-        (True, True)
+        Examples:
+            >>> design = exopin.Scenario().design_impedance()
+            >>> design.certified, design.joint_names == exopin.Scenario().robot.joint_names
+            (True, True)
         """
         from exopin.impedance.default import default_design
         from exopin.model.roles import default_rules
@@ -212,9 +215,10 @@ class Results:
         The keys are :data:`exopin.simulation.metrics.METRIC_KEYS`; each value has one entry per
         joint.
 
-        >>> results = exopin.simulate("ctc", duration=0.5)
-        >>> sorted(results.metrics["ctc"])[:3]
-        ['chattering', 'interaction_peak_nm', 'interaction_rms_nm']
+        Examples:
+            >>> results = exopin.simulate("ctc", duration=0.5)
+            >>> sorted(results.metrics["ctc"])[:3]
+            ['chattering', 'interaction_peak_nm', 'interaction_rms_nm']
         """
         return self.comparison.metrics
 
@@ -292,9 +296,10 @@ def simulate(
         **keywords: ``urdf``, ``trajectory``, ``duration``, ``uncertainty``, ``seed``,
             ``patient`` (:data:`KEYWORDS`).
 
-    >>> results = exopin.simulate("imp-asmc", duration=0.5, seed=2)
-    >>> results.scenario.config["scenario"]["seed"]
-    2
+    Examples:
+        >>> results = exopin.simulate("imp-asmc", duration=0.5, seed=2)
+        >>> results.scenario.config["scenario"]["seed"]
+        2
     """
     scenario = Scenario(config, overrides=overrides, **keywords)
     return scenario.run(controllers, impedance=impedance, workers=workers)
