@@ -197,127 +197,155 @@ def verdicts(summary: Mapping[str, Any]) -> list[Verdict]:
     claims = summary.get("claims", {})
     for trajectory, pairs in summary["paired"].items():
         label = f"({trajectory} gait, {n_samples} samples)"
-        context = {"gait": trajectory}
-        opponents = [c for c in ("imp-smc", "imp-ctc", "astsm") if f"imp-asmc vs {c}" in pairs]
-        if opponents:
-            cells = []
-            for c in opponents:
-                stats_ = pairs[f"imp-asmc vs {c}"]["rms_error_steady_deg"]
-                cells += _cells(f"IMP-ASMC − {c.upper()} [deg]", stats_, joints, "mean_difference")
-            name = "IMP-ASMC has the lowest tracking error of the impedance controllers"
-            out.append(
-                Verdict.judged(
-                    f"{name} {label}", cells, 0.0, name=name, method=METHODS["tracking"], **context
-                )
-            )
-        for a, b in (("imp-asmc", "asmc"), ("imp-smc", "smc")):
-            key = f"{a} vs {b}"
-            if key not in pairs:
-                continue
-            stats_ = pairs[key]["interaction_rms_nm"]
-            cells = _cells(f"{a.upper()} − {b.upper()} [N·m]", stats_, joints, "mean_difference")
-            rel = _fmt([100 * _num(p["relative"]) for p in stats_], 2)
-            name = f"impedance lowers interaction torque, {a.upper()} vs {b.upper()}"
-            out.append(
-                Verdict.judged(
-                    f"{name} {label}",
-                    cells,
-                    0.0,
-                    detail=f"{describe_intervals(cells)} ({rel} %)",
-                    name=name,
-                    method=METHODS["interaction"],
-                    **context,
-                )
-            )
         claim = claims.get(trajectory, {})
-        if "asmc / smc" in claim.get("chattering_ratio", {}):
-            cells = []
-            for pair, entries in claim["chattering_ratio"].items():
-                a, b = (x.strip().upper() for x in pair.split("/"))
-                cells += _cells(f"{a} / {b}", entries, joints)
-            name = "SMC chatters and ASMC does not (chattering at most a tenth of SMC's)"
-            out.append(
-                Verdict.judged(
-                    f"{name} {label}",
-                    cells,
-                    CHATTERING_RATIO_BOUND,
-                    name=name,
-                    method=METHODS["chattering"],
-                    **context,
-                )
-            )
-        if "imp-asmc" in claim.get("saturated", {}):
-            entries = [{**p, "estimate": p["fraction"]} for p in claim["saturated"]["imp-asmc"]]
-            cells = _cells("IMP-ASMC runs at the limit", entries, joints)
-            name = (
-                "IMP-ASMC's torques stay within the actuator limits (the limit reached in fewer "
-                f"than {SATURATION_RATE_BOUND:.0%} of runs)"
-            )
-            out.append(
-                Verdict.judged(
-                    f"{name} {label}",
-                    cells,
-                    SATURATION_RATE_BOUND,
-                    name=name,
-                    method=METHODS["saturation"],
-                    **context,
-                )
-            )
-        name = (
-            f"the observer converges (RMS velocity error < {OBSERVER_ERROR_BOUND:.0%} of RMS θ̇_d)"
-        )
-        velocity = claim.get("velocity_rms")
-        if velocity is not None and not all(_num(v) > 0 for v in velocity):
-            out.append(
-                Verdict(
-                    f"{name} {label}",
-                    None,
-                    "no RMS θ̇_d: the runs are not longer than one gait cycle",
-                    name=name,
-                    **context,
-                )
-            )
-        elif "imp-asmc" in claim.get("observer_relative_error", {}):
-            entries = claim["observer_relative_error"]["imp-asmc"]
-            cells = _cells("IMP-ASMC RMS(ẑ2 − θ̇) / RMS θ̇_d", entries, joints)
-            out.append(
-                Verdict.judged(
-                    f"{name} {label}",
-                    cells,
-                    OBSERVER_ERROR_BOUND,
-                    name=name,
-                    method=METHODS["observer"],
-                    **context,
-                )
-            )
+        out += _tracking_verdicts(pairs, joints, label, trajectory)
+        out += _interaction_verdicts(pairs, joints, label, trajectory)
+        out += _chattering_verdicts(claim, joints, label, trajectory)
+        out += _saturation_verdicts(claim, joints, label, trajectory)
+        out += _observer_verdicts(claim, joints, label, trajectory)
     for trajectory, controllers in summary["statistics"].items():
-        if "imp-asmc" not in controllers:
+        if "imp-asmc" in controllers:
+            out.append(_robust_verdict(controllers["imp-asmc"], trajectory))
+    return out
+
+
+def _tracking_verdicts(pairs, joints, label: str, gait: str) -> list[Verdict]:
+    """Claim 1 of :func:`verdicts`: IMP-ASMC tracks θ_r best of the impedance controllers."""
+    opponents = [c for c in ("imp-smc", "imp-ctc", "astsm") if f"imp-asmc vs {c}" in pairs]
+    if not opponents:
+        return []
+    cells = []
+    for c in opponents:
+        stats_ = pairs[f"imp-asmc vs {c}"]["rms_error_steady_deg"]
+        cells += _cells(f"IMP-ASMC − {c.upper()} [deg]", stats_, joints, "mean_difference")
+    name = "IMP-ASMC has the lowest tracking error of the impedance controllers"
+    return [
+        Verdict.judged(
+            f"{name} {label}", cells, 0.0, name=name, method=METHODS["tracking"], gait=gait
+        )
+    ]
+
+
+def _interaction_verdicts(pairs, joints, label: str, gait: str) -> list[Verdict]:
+    """Claim 2 of :func:`verdicts`: impedance lowers the interaction torque, pair by pair."""
+    out = []
+    for a, b in (("imp-asmc", "asmc"), ("imp-smc", "smc")):
+        key = f"{a} vs {b}"
+        if key not in pairs:
             continue
-        entry = controllers["imp-asmc"]
-        div, stop = entry["diverged"], entry["stopped"]
-        cells = [
-            interval(what, "all", _num(p["fraction"]), _num(p["ci_low"]), _num(p["ci_high"]),
-                     p["n"])
-            for what, p in (("diverged", div), ("stopped", stop))
-        ]  # fmt: skip
-        name = "IMP-ASMC never diverges and is never stopped by the safety supervisor"
+        stats_ = pairs[key]["interaction_rms_nm"]
+        cells = _cells(f"{a.upper()} − {b.upper()} [N·m]", stats_, joints, "mean_difference")
+        rel = _fmt([100 * _num(p["relative"]) for p in stats_], 2)
+        name = f"impedance lowers interaction torque, {a.upper()} vs {b.upper()}"
         out.append(
             Verdict.judged(
-                f"{name} ({trajectory} gait)",
+                f"{name} {label}",
                 cells,
                 0.0,
-                detail=(
-                    f"diverged {_num(div['fraction']):.3g} of {div['n']} runs (95 % CI "
-                    f"[{_num(div['ci_low']):.3g}, {_num(div['ci_high']):.3g}]); stopped by the "
-                    f"safety supervisor {_num(stop['fraction']):.3g} (95 % CI "
-                    f"[{_num(stop['ci_low']):.3g}, {_num(stop['ci_high']):.3g}])"
-                ),
+                detail=f"{describe_intervals(cells)} ({rel} %)",
                 name=name,
-                method=METHODS["robust"],
-                gait=trajectory,
+                method=METHODS["interaction"],
+                gait=gait,
             )
         )
     return out
+
+
+def _chattering_verdicts(claim, joints, label: str, gait: str) -> list[Verdict]:
+    """Claim 3 of :func:`verdicts`: SMC chatters and ASMC does not."""
+    if "asmc / smc" not in claim.get("chattering_ratio", {}):
+        return []
+    cells = []
+    for pair, entries in claim["chattering_ratio"].items():
+        a, b = (x.strip().upper() for x in pair.split("/"))
+        cells += _cells(f"{a} / {b}", entries, joints)
+    name = "SMC chatters and ASMC does not (chattering at most a tenth of SMC's)"
+    return [
+        Verdict.judged(
+            f"{name} {label}",
+            cells,
+            CHATTERING_RATIO_BOUND,
+            name=name,
+            method=METHODS["chattering"],
+            gait=gait,
+        )
+    ]
+
+
+def _saturation_verdicts(claim, joints, label: str, gait: str) -> list[Verdict]:
+    """Claim 4 of :func:`verdicts`: IMP-ASMC's torques stay within the actuator limits."""
+    if "imp-asmc" not in claim.get("saturated", {}):
+        return []
+    entries = [{**p, "estimate": p["fraction"]} for p in claim["saturated"]["imp-asmc"]]
+    cells = _cells("IMP-ASMC runs at the limit", entries, joints)
+    name = (
+        "IMP-ASMC's torques stay within the actuator limits (the limit reached in fewer "
+        f"than {SATURATION_RATE_BOUND:.0%} of runs)"
+    )
+    return [
+        Verdict.judged(
+            f"{name} {label}",
+            cells,
+            SATURATION_RATE_BOUND,
+            name=name,
+            method=METHODS["saturation"],
+            gait=gait,
+        )
+    ]
+
+
+def _observer_verdicts(claim, joints, label: str, gait: str) -> list[Verdict]:
+    """Claim 5 of :func:`verdicts`: the observer converges (n/a on runs of one cycle or less)."""
+    name = f"the observer converges (RMS velocity error < {OBSERVER_ERROR_BOUND:.0%} of RMS θ̇_d)"
+    velocity = claim.get("velocity_rms")
+    if velocity is not None and not all(_num(v) > 0 for v in velocity):
+        return [
+            Verdict(
+                f"{name} {label}",
+                None,
+                "no RMS θ̇_d: the runs are not longer than one gait cycle",
+                name=name,
+                gait=gait,
+            )
+        ]
+    if "imp-asmc" not in claim.get("observer_relative_error", {}):
+        return []
+    entries = claim["observer_relative_error"]["imp-asmc"]
+    cells = _cells("IMP-ASMC RMS(ẑ2 − θ̇) / RMS θ̇_d", entries, joints)
+    return [
+        Verdict.judged(
+            f"{name} {label}",
+            cells,
+            OBSERVER_ERROR_BOUND,
+            name=name,
+            method=METHODS["observer"],
+            gait=gait,
+        )
+    ]
+
+
+def _robust_verdict(entry, trajectory: str) -> Verdict:
+    """Claim 6 of :func:`verdicts`: IMP-ASMC never diverges and is never stopped."""
+    div, stop = entry["diverged"], entry["stopped"]
+    cells = [
+        interval(what, "all", _num(p["fraction"]), _num(p["ci_low"]), _num(p["ci_high"]), p["n"])
+        for what, p in (("diverged", div), ("stopped", stop))
+    ]
+    name = "IMP-ASMC never diverges and is never stopped by the safety supervisor"
+    return Verdict.judged(
+        f"{name} ({trajectory} gait)",
+        cells,
+        0.0,
+        detail=(
+            f"diverged {_num(div['fraction']):.3g} of {div['n']} runs (95 % CI "
+            f"[{_num(div['ci_low']):.3g}, {_num(div['ci_high']):.3g}]); stopped by the "
+            f"safety supervisor {_num(stop['fraction']):.3g} (95 % CI "
+            f"[{_num(stop['ci_low']):.3g}, {_num(stop['ci_high']):.3g}])"
+        ),
+        name=name,
+        method=METHODS["robust"],
+        gait=trajectory,
+    )
 
 
 def _side(cell: Mapping[str, Any], bound: float, side: str) -> str:
