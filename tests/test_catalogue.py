@@ -9,10 +9,8 @@ without SDF support) is refused with one line too. Nothing is written in ``--out
 refused. The whole walk takes about 15 s.
 """
 
-import importlib.util
 import json
 import math
-from pathlib import Path
 
 import pytest
 
@@ -20,7 +18,6 @@ from exopin.errors import ExopinError, RobotError
 from exopin.model.robot import _LEG_WORDS, _example_robot_data_model, suggest_leg
 
 erd = pytest.importorskip("example_robot_data")
-ROOT = Path(__file__).resolve().parents[1]
 
 #: The models of example-robot-data with legs: joints named hip, knee, leg, thigh, calf, HFE...
 #: (checked against the installed catalogue by test_the_list_is_the_catalogues_legged_models),
@@ -36,10 +33,9 @@ MUST_RUN = {"talos_legs", "talos", "human", "g1", "icub"}
 
 
 def _simulate():
-    spec = importlib.util.spec_from_file_location("simulate", ROOT / "scripts" / "simulate.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module.main
+    from exopin.cli.cmd_simulate import main  # what scripts/simulate.py runs
+
+    return main
 
 
 def _run(main, out, *args):

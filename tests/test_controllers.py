@@ -1,4 +1,7 @@
-"""Tests of the controllers and the impedance outer loop (METHOD §4, §7, §8)."""
+"""Tests of the controllers and the impedance outer loop.
+
+See docs/method/controllers.md and docs/method/impedance.md#outer-loop-in-admittance-form.
+"""
 
 from __future__ import annotations
 

@@ -58,7 +58,8 @@ def test_corrected_lyapunov_rate_matches_finite_differences_of_v(varying):
     # central difference at h = 1e-4 on an ODE solved to 1e-12: measured 2.7e-7 of the scale
     # (the O(h²) truncation); 1e-6 leaves 3.7×
     assert np.abs(corrected - fd).max() < 1e-6 * scale
-    # the printed eq 37 is not the derivative of V (METHOD §5): measured 0.21 of the scale,
+    # the printed eq 37 is not the derivative of V (docs/method/impedance.md#derivation):
+    # measured 0.21 of the scale,
     # 1e-2 is 21× below that and 1e4× above the corrected formula's error
     assert np.abs(printed - fd).max() > 1e-2 * scale
 
@@ -92,8 +93,9 @@ def test_condition_matrices_follow_the_printed_and_corrected_formulas(varying):
     a = 2.7
     corr = condition_matrices(s, a, "corrected")
     paper = condition_matrices(s, a, "paper")
-    # the formulas of METHOD §5 as printed, term for term (the corrected ones are derived
-    # independently in the finite-difference test above); default rtol 1e-7, measured ≤ 6.8e-15
+    # the formulas of docs/method/impedance.md#theorem-2 as written there, term for term (the
+    # corrected ones are derived independently in the finite-difference test above); default
+    # rtol 1e-7, measured ≤ 6.8e-15
     np.testing.assert_allclose(corr["32"], 0.5 * s.dMd + a * s.Md - s.Cd)
     np.testing.assert_allclose(corr["33"], s.dKd + a * s.dCd - a * s.ddMd - 2 * a * s.Kd)
     np.testing.assert_allclose(corr["mu"], s.Kd + a * s.Cd - a**2 * s.Md - a * s.dMd)

@@ -4,7 +4,8 @@ from exopin.impedance.condition_experiment import classify, random_log_coefficie
 
 
 def test_corrected_acceptance_implies_floquet_stability_on_random_profiles():
-    # the corrected conditions are a proof (METHOD §5): no accepted profile may be unstable
+    # the corrected conditions are a proof (docs/method/impedance.md#the-corrected-conditions):
+    # no accepted profile may be unstable
     result = run_experiment(seed=3, samples=60, climb_starts=1, climb_steps=3, steps=400)
     counts = [result[k]["count"] for k in ("both", "paper_only", "corrected_only", "neither")]
     assert sum(counts) == 60

@@ -1,6 +1,5 @@
-"""scripts/design_impedance.py: writes a certified design, or exits 2 with one line and nothing."""
+"""exopin design (scripts/design_impedance.py): a certified design, or exit 2, one line, nothing."""
 
-import importlib.util
 import subprocess
 import sys
 from pathlib import Path
@@ -22,10 +21,10 @@ K_d = { phase = [0.0, 0.45, 0.6, 0.88, 0.92], value = [350.0, 350.0, 80.0, 80.0,
 
 @pytest.fixture(scope="module")
 def script():
-    spec = importlib.util.spec_from_file_location("design_impedance", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    """The command the script runs (its parser and main)."""
+    from exopin.cli import cmd_design
+
+    return cmd_design
 
 
 def test_writes_a_certified_design_and_its_figure(script, tmp_path, capsys):

@@ -1,4 +1,4 @@
-"""Tests of Han's extended state observer and fal (METHOD §6)."""
+"""Tests of Han's extended state observer and fal (docs/method/observer.md)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Tests of the patient models (METHOD §3)."""
+"""Tests of the patient models (docs/method/patient.md)."""
 
 from __future__ import annotations
 

@@ -1,9 +1,11 @@
-"""The README's generated blocks (exopin.reports.readme, sync_readme.py) and stale results."""
+"""The generated blocks of the README and the docs (exopin.reports.readme, sync_readme.py), stale
+results, and the prose that carries no typed measurement."""
 
 from __future__ import annotations
 
 import json
 import math
+import os
 import re
 import subprocess
 import sys
@@ -19,6 +21,10 @@ from exopin.reports.readme import ReadmeError
 
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = ROOT / "scripts" / "sync_readme.py"
+#: The docs folder of a repository made by a test, and its results pages (written so that no
+#: path of them reads as a citation of a page of the real docs: tests/test_docs.py).
+DOCS_DIR = "docs"
+PAGES = f"{DOCS_DIR}/results"
 
 TABLE = "| a | b |\n|---|---|\n| 1 | 2 |\n"
 DOC = """# Title
@@ -176,9 +182,94 @@ def test_provenance_records_the_source_hash_of_this_checkout():
         assert isinstance(origin["uncommitted_changes"], bool)
 
 
-def test_the_readme_blocks_of_the_repository_equal_their_files():
-    """The committed README and viz/ agree (what CI checks, here without the reproduction)."""
-    readme.check(ROOT / "README.md", readme.README_BLOCKS)
+def test_the_blocks_of_the_repository_documents_equal_their_files():
+    """The committed README, docs pages and viz/ agree (what CI checks, without the
+    reproduction), and every document of DOCUMENTS has the blocks it must have."""
+    checked = readme.check_all(ROOT)
+    assert set(readme.DOCUMENTS) <= set(checked)
+    assert all(name == "README.md" or name.startswith("docs/") for name in checked)
+    shown = {
+        (Path(name).parent / block.path).as_posix()
+        for name in checked
+        for block in readme.parse_blocks((ROOT / name).read_text(encoding="utf-8"), name)
+    }
+    shown = {os.path.normpath(path) for path in shown}
+    for name, files in readme.DOCUMENTS.items():
+        assert set(files) <= shown, f"{name} lacks {set(files) - shown}"
+
+
+@pytest.fixture()
+def repo(tmp_path) -> Path:
+    """A repository with a README, a results page (listed in DOCUMENTS), another page with a block
+    and a page without one."""
+    (tmp_path / "viz").mkdir()
+    (tmp_path / "viz" / "t.md").write_text(TABLE)
+    (tmp_path / "README.md").write_text("# R\n\nNo block.\n")
+    pages = tmp_path / "docs" / "results"
+    pages.mkdir(parents=True)
+    block = "<!-- generated: ../../viz/t.md -->\n<!-- end generated -->\n"
+    (pages / "listed.md").write_text(f"# Listed\n\n{block}")
+    (pages / "other.md").write_text(f"# Other\n\n{block}")
+    (tmp_path / "docs" / "plain.md").write_text("# Plain\n")
+    return tmp_path
+
+
+def test_the_documents_are_the_listed_ones_and_every_page_with_a_block(repo, monkeypatch):
+    monkeypatch.setattr(readme, "DOCUMENTS", {"README.md": (), f"{PAGES}/listed.md": ("viz/t.md",)})
+    assert [p.relative_to(repo).as_posix() for p in readme.documents(repo)] == [
+        "README.md",
+        f"{PAGES}/listed.md",
+        f"{PAGES}/other.md",  # not listed, but it has a block
+    ]
+    assert readme.required_blocks(repo / f"{PAGES}/listed.md", repo) == ("../../viz/t.md",)
+    assert readme.required_blocks(repo / f"{PAGES}/other.md", repo) == ()
+    with pytest.raises(ReadmeError, match=rf"differ from their files in {PAGES}/listed.md \("):
+        readme.check_all(repo)  # the blocks are empty
+    assert readme.sync_all(repo) == {
+        "README.md": [],
+        f"{PAGES}/listed.md": ["../../viz/t.md"],
+        f"{PAGES}/other.md": ["../../viz/t.md"],
+    }
+    assert "| 1 | 2 |" in (repo / f"{PAGES}/listed.md").read_text()
+    assert readme.check_all(repo) == [
+        "README.md",
+        f"{PAGES}/listed.md",
+        f"{PAGES}/other.md",
+    ]
+    (repo / "viz" / "t.md").write_text(TABLE.replace("2", "3"))
+    with pytest.raises(ReadmeError) as info:
+        readme.check_all(repo)
+    assert str(info.value) == (
+        f"generated blocks differ from their files in {PAGES}/listed.md (../../viz/t.md); "
+        f"{PAGES}/other.md (../../viz/t.md); run python scripts/sync_readme.py"
+    )
+
+
+def test_a_listed_document_that_is_missing_or_lacks_its_block_is_an_error(repo, monkeypatch):
+    monkeypatch.setattr(readme, "DOCUMENTS", {f"{PAGES}/gone.md": ("viz/t.md",)})
+    with pytest.raises(ReadmeError, match=f"{PAGES}/gone.md does not exist; it must hold"):
+        readme.documents(repo)
+    monkeypatch.setattr(readme, "DOCUMENTS", {f"{DOCS_DIR}/plain.md": ("viz/t.md",)})
+    with pytest.raises(ReadmeError, match=r"plain.md has no generated block for ../viz/t.md"):
+        readme.check_all(repo)
+
+
+def test_every_regeneration_command_names_a_script_and_options_it_has():
+    """REGENERATE stays true: each command runs a script of scripts/ whose verb has every option
+    the command gives (the scripts are thin wrappers of exopin.cli.cmd_<verb>)."""
+    import importlib
+    import shlex
+
+    for pattern, command in readme.REGENERATE:
+        for part in command.split(" && "):
+            argv = shlex.split(part)
+            assert argv[0] == "python" and argv[1].startswith("scripts/"), (pattern, part)
+            script = (ROOT / argv[1]).read_text(encoding="utf-8")
+            module = re.search(r"from (exopin\.cli\.cmd_\w+) import main", script)
+            assert module, f"{argv[1]} is not a wrapper of an exopin.cli.cmd_<verb> module"
+            known = importlib.import_module(module.group(1)).parser()._option_string_actions
+            given = [a.split("=")[0] for a in argv[2:] if a.startswith("--")]
+            assert [a for a in given if a not in known] == [], (pattern, part)
 
 
 def test_study_tables_format_a_summary_and_a_safety_report():
@@ -453,7 +544,6 @@ def _inputs() -> dict[str, tuple[str, Any]]:
     from exopin.studies.paper import METRICS_DIGITS
     from exopin.studies.sampling import ScenarioDistribution
     from exopin.studies.tuning import GainGroup
-    from exopin.viz.scene import DEFAULT_RATE_HZ
 
     config = load_config(None)
     header = _tuning_header()
@@ -461,12 +551,19 @@ def _inputs() -> dict[str, tuple[str, Any]]:
     duration = _option(header, "train-duration")
     objective, group, dist = Objective(), GainGroup("x", ("x",)), ScenarioDistribution()
     sliding = inspect.signature(ASMCGains.from_bandwidth).parameters["sliding_factor"].default
+    rules = ("abduction", "hip", "knee")
     ratios = [
         c / (2 * math.sqrt(k * m))
-        for rule in ("abduction", "hip", "knee")
+        for rule in rules
         for m, c, k in zip(*DEFAULT_SCHEDULES[rule][1:], strict=True)
     ]
     realism = _safety_report_realism()
+    from exopin.studies import statistics
+
+    confidence = {
+        inspect.signature(f).parameters["confidence"].default
+        for f in (statistics.paired, statistics.mean_interval, statistics.ratio)
+    }
     from exopin.simulation.comparison import DEFAULT_COMPARISON_BATCH
 
     return {
@@ -563,7 +660,15 @@ def _inputs() -> dict[str, tuple[str, Any]]:
             "ScenarioDistribution.disturbance_scale",
             dist.disturbance_scale == (0.5, 1.5),
         ),
-        "frames at 50 Hz": ("exopin.viz.scene.DEFAULT_RATE_HZ", DEFAULT_RATE_HZ == 50),
+        "K_d* stance → swing 500 → 350 (hip abduction), 400 → 150 (hip flexion), 350 → 80": (
+            "exopin.impedance.targets.DEFAULT_SCHEDULES: the K_d range of each rule",
+            [(max(DEFAULT_SCHEDULES[r][3]), min(DEFAULT_SCHEDULES[r][3])) for r in rules]
+            == [(500, 350), (400, 150), (350, 80)],
+        ),
+        "exact 95 % intervals": (
+            "exopin.studies.statistics: the confidence of the intervals",
+            confidence == {0.95},
+        ),
         "a grid 10× finer": (
             "exopin.impedance.certificate.MIN_DENSE_FACTOR",
             MIN_DENSE_FACTOR == 10,
@@ -581,7 +686,7 @@ def _inputs() -> dict[str, tuple[str, Any]]:
             family.MAX_IMP_ASMC_ERROR_DEG == 1,
         ),
         "2-tick delay, 20 Hz lag, friction 1 N·m·s/rad + 2 N·m at the hip, 0.5 + 1 at the knee": (
-            "scripts/safety_report.py's REALISM",
+            "exopin.reports.safety_report.REALISM",
             realism["actuator.delay_ticks"] == 2
             and realism["actuator.bandwidth_hz"] == 20
             and (realism["actuator.viscous"]["hip"], realism["actuator.coulomb"]["hip"]) == (1, 2)
@@ -592,14 +697,9 @@ def _inputs() -> dict[str, tuple[str, Any]]:
 
 
 def _safety_report_realism() -> dict:
-    import importlib.util
+    from exopin.reports.safety_report import REALISM
 
-    spec = importlib.util.spec_from_file_location(
-        "safety_report", ROOT / "scripts" / "safety_report.py"
-    )
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module.REALISM
+    return REALISM
 
 
 def _value(token: str) -> float:
@@ -719,10 +819,24 @@ def _strike(text: str, phrase: str) -> str:
     return re.sub(r"\s+".join(words), _blank, text)
 
 
-#: A section of the README: from one ``## `` heading to the next.
+#: A section of a document: from one ``## `` heading to the next.
 SECTION = re.compile(r"^## ", re.MULTILINE)
-#: A gallery file named in the README (a generated block, a link, inline code).
+#: A gallery file named in a document (a generated block, a link, inline code), from any folder.
 GALLERY_NAME = re.compile(r"\bviz/([\w.-]+\.(?:md|json))")
+#: The documents whose prose may carry no typed measurement: the README, the home page, Getting
+#: started and every results page (docs/mutation.md is written by tools/mutation.py). The pages of
+#: docs/method/ and docs/guides/ are not checked: they carry equations, inputs and commands, and no
+#: measured result (they link to the results pages for those; read before excluding them).
+CHECKED_DOCUMENTS = ("README.md", "docs/index.md", "docs/getting-started.md", "docs/results/*.md")
+
+
+def _checked_documents() -> list[Path]:
+    out: list[Path] = []
+    for pattern in CHECKED_DOCUMENTS:
+        found = sorted(ROOT.glob(pattern))
+        assert found, f"{pattern} matches no file; update CHECKED_DOCUMENTS"
+        out += found
+    return out
 
 
 def typed_numbers(
@@ -730,9 +844,10 @@ def typed_numbers(
     results: Mapping[str, set[float]],
     config: set[float],
     inputs: Sequence[str],
+    name: str = "README.md",
 ) -> list[str]:
-    """The numbers of the prose of ``text`` that nothing allowed holds, as
-    ``README.md:LINE: NUMBER UNIT``.
+    """The numbers of the prose of ``text`` that nothing allowed holds, as ``NAME:LINE: NUMBER
+    UNIT``.
 
     Allowed: a value of the shipped configuration (``config``), a number in an ``inputs`` phrase,
     and a number of a committed result (``results``, by file name) that the same section
@@ -751,29 +866,33 @@ def typed_numbers(
             values = _candidates(token, unit)
             if not any(math.isclose(v, k, rel_tol=1e-9) for v in values for k in known):
                 line = prose.count("\n", 0, begin + position) + 1
-                out.append(f"README.md:{line}: {token} {unit}".rstrip())
+                out.append(f"{name}:{line}: {token} {unit}".rstrip())
     return out
 
 
-def test_every_input_the_readme_cites_equals_its_source():
-    """Each allowed input phrase is in the README and equals the code or file it comes from."""
-    prose = _prose((ROOT / "README.md").read_text(encoding="utf-8"))
+def test_every_input_the_documents_cite_equals_its_source():
+    """Each allowed input phrase is in the prose of a checked document and equals the code or file
+    it comes from."""
+    prose = "\n".join(_prose(p.read_text(encoding="utf-8")) for p in _checked_documents())
     for phrase, (source, equal) in _inputs().items():
         assert _strike(prose, phrase) != prose, (
-            f"the input {phrase!r} ({source}) is not in the README"
+            f"the input {phrase!r} ({source}) is in no checked document; drop it from _inputs"
         )
-        assert equal, f"the README's {phrase!r} differs from {source}"
+        assert equal, f"the documents' {phrase!r} differs from {source}"
 
 
-def test_the_readme_prose_carries_no_typed_measurement():
-    """Every number of the README's prose is in a committed result its section shows or names, a
-    shipped configuration, or a checked input: a measured number is shown by a generated block,
-    never typed."""
-    text = (ROOT / "README.md").read_text(encoding="utf-8")
-    found = typed_numbers(text, _result_numbers(), _config_numbers(), list(_inputs()))
+def test_the_prose_of_the_readme_and_the_docs_carries_no_typed_measurement():
+    """Every number of the prose of the README and of the checked docs pages is in a committed
+    result its section shows or names, a shipped configuration, or a checked input: a measured
+    number is shown by a generated block, never typed."""
+    results, config, inputs = _result_numbers(), _config_numbers(), list(_inputs())
+    found = []
+    for path in _checked_documents():
+        name = path.relative_to(ROOT).as_posix()
+        found += typed_numbers(path.read_text(encoding="utf-8"), results, config, inputs, name)
     assert found == [], (
-        "numbers typed into the README's prose that no committed result of their section holds "
-        "(show them through a generated block of viz/, or drop them): " + "; ".join(found)
+        "numbers typed into the prose that no committed result of their section holds (show them "
+        "through a generated block of viz/, or drop them): " + "; ".join(found)
     )
 
 
@@ -781,14 +900,15 @@ def test_a_typed_timing_in_the_prose_is_found():
     """The check can fail: a measurement typed into the prose, outside any block, is reported;
     the same number inside fenced code is not prose, and a number of a table is allowed only in
     the section that shows or names the table."""
-    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    text = (ROOT / "docs" / "results" / "performance.md").read_text(encoding="utf-8")
     results, config, inputs = _result_numbers(), _config_numbers(), list(_inputs())
+    assert typed_numbers(text, results, config, inputs) == []
     line = "A 10 s run takes 0.123 s on this machine."
-    typed = text.replace("## Performance\n", f"## Performance\n\n{line}\n", 1)
-    assert typed_numbers(typed, results, config, inputs) == [
-        f"README.md:{typed.splitlines().index(line) + 1}: 0.123 s"
+    typed = text.replace("# Performance\n", f"# Performance\n\n{line}\n", 1)
+    assert typed_numbers(typed, results, config, inputs, "p.md") == [
+        f"p.md:{typed.splitlines().index(line) + 1}: 0.123 s"
     ]
-    fenced = text.replace("## Performance\n", "## Performance\n\n```\n0.123 s\n```\n", 1)
+    fenced = text.replace("# Performance\n", "# Performance\n\n```\n0.123 s\n```\n", 1)
     assert typed_numbers(fenced, results, config, inputs) == []
     table = {"t.md": {1696.0, 0.65, 0.9, 0.41, 3.8e-5}}
     assert typed_numbers("see viz/t.md: 1,696 s and 7.6 min\n", table, set(), []) == [
@@ -797,5 +917,8 @@ def test_a_typed_timing_in_the_prose_is_found():
     assert typed_numbers("## A\n\nviz/t.md\n\n## B\n\n1,696 s\n", table, set(), []) == [
         "README.md:7: 1,696 s"  # the table is named in another section
     ]
+    # a docs page names the gallery from its own folder
+    assert typed_numbers("<!-- generated: ../../viz/t.md -->\n<!-- end generated -->\n1,696 s\n",
+                         table, set(), []) == []  # fmt: skip
     prose = "viz/t.md: −0.65 [−0.90, +0.41], 20 % of 3.8·10⁻⁵, but not 1.5·10⁻¹⁶\n"
     assert typed_numbers(prose, table, {0.2, 0.0}, []) == ["README.md:1: 1.5·10⁻¹⁶"]

@@ -1,7 +1,6 @@
 """Monte Carlo studies: sampling, statistics, determinism across backends, resume, divergence."""
 
 import filecmp
-import importlib.util
 import json
 import math
 import subprocess
@@ -312,12 +311,9 @@ def run_script(*args, cwd):
 
 
 def _script_main():
-    spec = importlib.util.spec_from_file_location(
-        "robustness_script", ROOT / "scripts" / "robustness.py"
-    )
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module.main
+    from exopin.cli.cmd_robustness import main  # what scripts/robustness.py runs
+
+    return main
 
 
 def test_bad_input_one_line_exit_2_nothing_written(tmp_path):

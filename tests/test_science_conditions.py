@@ -155,7 +155,8 @@ def test_printed_rate_differs_from_the_true_one_by_the_discrepancy_the_docstring
 def test_alpha_bracket_keeps_a_candidate_where_the_32_bound_is_exactly_zero():
     # M = 1, C = 4, K = 10 (constant): the (32') bound α·1 − 4 is exactly 0 at α = 4, +1 at 5;
     # (33') −2αK < 0 and (μ) 10 + 4α − α² ≥ 5 > 0 on all three candidates. "≤ 0" is the bound
-    # (METHOD §5: α ≤ (λ_min(C) − ½λ_max(Ṁ))/λ_max(M) = 4), so α = 4 is in, α = 5 out.
+    # (docs/method/impedance.md#bounds-on-alpha: α ≤ (λ_min(C) − ½λ_max(Ṁ))/λ_max(M) = 4), so
+    # α = 4 is in, α = 5 out.
     s = hand_samples(Md=1.0, Cd=4.0, Kd=10.0)
     assert alpha_bracket(s, "corrected", [1.0, 4.0, 5.0]) == (1.0, 4.0)
     assert alpha_bracket(s, "paper", [1.0, 4.0, 5.0]) == (1.0, 4.0)

@@ -7,6 +7,8 @@ import shutil
 import signal
 import subprocess
 import sys
+import threading
+import time
 import urllib.request
 from pathlib import Path
 
@@ -384,7 +386,7 @@ def test_importing_viz_starts_and_imports_no_server():
     assert out.stdout.strip() == "[]"
 
 
-def test_wait_for_user_only_waits_at_a_terminal():
+def test_wait_for_user_reads_enter_only_at_a_terminal_and_holds_as_asked():
     class Stdin:
         def __init__(self, tty):
             self.tty, self.read = tty, False
@@ -398,9 +400,37 @@ def test_wait_for_user_only_waits_at_a_terminal():
 
     import io
 
+    from exopin.viz.live import ENTER, HELD, INTERRUPTED
+
     pipe, tty = Stdin(False), Stdin(True)
-    assert viz.wait_for_user(io.StringIO(), pipe) is False and not pipe.read
-    assert viz.wait_for_user(io.StringIO(), tty) is True and tty.read
+    assert viz.wait_for_user(io.StringIO(), tty) == ENTER and tty.read
+    said = io.StringIO()
+    assert viz.wait_for_user(said, pipe, hold=0) == HELD and not pipe.read and not said.getvalue()
+    tty.read = False
+    start = time.perf_counter()
+    assert viz.wait_for_user(said, tty, hold=0.2) == HELD and not tty.read  # no Enter asked
+    assert 0.2 <= time.perf_counter() - start < 5.0 and "serving for 0.2 s" in said.getvalue()
+    # Without a terminal and without a hold it serves until Ctrl-C (here from a timer).
+    said = io.StringIO()
+    # raised in the timer's thread: delivered to it, not to the sleeping main thread (as a
+    # SIGTERM sent to the process may be delivered to one of meshcat's threads)
+    timer = threading.Timer(0.3, lambda: signal.raise_signal(signal.SIGINT))
+    timer.start()
+    try:
+        start = time.perf_counter()
+        assert viz.wait_for_user(said, pipe) == INTERRUPTED and not pipe.read
+    finally:
+        timer.cancel()
+    assert time.perf_counter() - start >= 0.25
+    assert "serving until Ctrl-C or SIGTERM" in said.getvalue()
+    with pytest.raises(ExopinError, match="--viz-hold must be >= 0"):
+        viz.wait_for_user(io.StringIO(), pipe, hold=-1.0)
+
+
+def test_the_ssh_forward_names_the_port_of_the_url():
+    from exopin.viz.live import ssh_forward
+
+    assert ssh_forward("http://127.0.0.1:7003/static/") == "ssh -L 7003:localhost:7003 user@host"
 
 
 def test_live_server_serves_the_page_and_stops(leg):
@@ -427,13 +457,14 @@ def run_script(*args, cwd, stdin=subprocess.DEVNULL):
 
 def test_simulate_record_and_viz(tmp_path):
     common = ["--controller", "imp-asmc", "--duration", "0.4", "--no-plots", "--out", "out"]
-    result = run_script(
-        *common, "--record", "gait.html", "--viz", "--viz-speed", "0.5", cwd=tmp_path
-    )
+    # stdin is not a terminal: without --viz-hold the viewer would serve until Ctrl-C
+    viz_args = ["--record", "gait.html", "--viz", "--viz-speed", "0.5", "--viz-hold", "0"]
+    result = run_script(*common, *viz_args, cwd=tmp_path)
     assert result.returncode == 0, result.stderr
     assert "wrote gait.html" in result.stdout and "MB" in result.stdout
     assert "Meshcat viewer: http://127.0.0.1:" in result.stdout
-    assert "not waiting" in result.stdout  # stdin is not a terminal: no hang
+    port = re.search(r"Meshcat viewer: http://127\.0\.0\.1:(\d+)/", result.stdout).group(1)
+    assert f"ssh -L {port}:localhost:{port} user@host" in result.stdout  # the real port
     clips, _ = animation_of((tmp_path / "gait.html").read_text())
     assert all(clip["fps"] == 25.0 for clip in clips.values())
     assert "/meshcat/exopin/imp-asmc/theta_d/visuals/shank_0" in clips
@@ -443,7 +474,7 @@ def test_simulate_record_and_viz(tmp_path):
     ("args", "message"),
     [
         (["--record", "gait.png"], "must be a file name ending in .html"),
-        (["--viz", "--viz-speed", "-1"], "playback speed is -1.0"),
+        (["--viz", "--viz-speed", "-1"], "--viz-speed must be positive, got -1"),
     ],
 )
 def test_simulate_refuses_bad_viz_options_before_running(tmp_path, args, message):

@@ -1,4 +1,4 @@
-"""Tests of the disturbance and sensor-noise models (METHOD §2)."""
+"""Tests of the disturbance and sensor-noise models (docs/method/plant.md#disturbance)."""
 
 from __future__ import annotations
 

@@ -135,8 +135,8 @@
     </visual>
   </link>
 
-  <!-- The foot is folded into the shank's inertia (METHOD.md section 1); this link only marks the
-       ankle and draws a sole. -->
+  <!-- The foot is folded into the shank's inertia (docs/method/plant.md#robot-and-limb); this
+       link only marks the ankle and draws a sole. -->
   <joint name="ankle_fixed" type="fixed">
     <parent link="shank"/>
     <child link="foot"/>

@@ -69,6 +69,10 @@ class SolverError(ExopinError, RuntimeError):
     """A numerical solver that failed or is not available."""
 
 
+class MissingExtra(ExopinError, ImportError):
+    """An optional dependency that a feature needs is not installed (install the extra it names)."""
+
+
 class SimulationDiverged(ExopinError, RuntimeError):
     """A closed-loop run whose state became non-finite or ran away.
 

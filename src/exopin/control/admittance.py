@@ -1,4 +1,6 @@
-r"""The impedance outer loop, IMP-X (METHOD §4, paper eq 31 in admittance form).
+r"""The impedance outer loop, IMP-X (paper eq 31 in admittance form).
+
+See docs/method/impedance.md#outer-loop-in-admittance-form.
 
 The measured interaction torque τ_e drives the deviation ξ = θ_r − θ_d of the reference that the
 inner controller X tracks from the therapist's θ_d:
@@ -8,8 +10,8 @@ inner controller X tracks from the therapist's θ_d:
     M_d(t)\,\ddot ξ + C_d(t)\,\dot ξ + K_d(t)\,ξ = τ_e, \qquad ξ(0) = \dot ξ(0) = 0,     \quad (31)
 
 and θ_r = θ_d + ξ, θ̇_r = θ̇_d + ξ̇, θ̈_r = θ̈_d + ξ̈. With τ_e = 0, θ_r = θ_d exactly. (The paper
-writes eq 31 with θ, the robot's angle; in the admittance form of METHOD §4 the robot's reference
-θ_r takes its place and the inner controller makes θ follow it.)
+writes eq 31 with θ, the robot's angle; in the admittance form (docs/method/impedance.md) the
+robot's reference θ_r takes its place and the inner controller makes θ follow it.)
 
 Integrator. With x = [ξ; ξ̇], ẋ = A(t) x + B(t) τ_e, A = [[0, I], [−M_d⁻¹K_d, −M_d⁻¹C_d]],
 B = [0; M_d⁻¹], and τ_e held over each control period (zero-order hold), one step is the

@@ -1,4 +1,4 @@
-r"""Model-free adaptive sliding mode control, ASMC (METHOD §7, paper eq 9–17).
+r"""Model-free adaptive sliding mode control, ASMC (paper eq 9–17, docs/method/controllers.md).
 
 With the tracking error e = θ − θ_r, ė = θ̇ − θ̇_r, Φ = [e; ė] and u/‖u‖ := 0 at u = 0:
 
@@ -345,7 +345,7 @@ class ASMC(Controller):
         self._dt_lambda[...] = self._replicated(dt * p["lambda"])
 
     def step(self, m: Measurement) -> np.ndarray:
-        """Return τ = −[ΓS + Λ sgn(S)] [N·m] (an internal buffer, overwritten next step).
+        """Return ``τ = −[ΓS + Λ sgn(S)]`` [N·m] (an internal buffer, overwritten next step).
 
         (n,) for one run, (B, n) for a batch (``m`` of the same batch). A NaN or inf in one row
         stays in that row (numpy's default error handling warns, it does not raise).

@@ -1,4 +1,6 @@
-r"""Adaptive super-twisting sliding mode control, ASTSM (METHOD §8, the paper's refs 30–31).
+r"""Adaptive super-twisting sliding mode control, ASTSM (the paper's refs 30–31).
+
+See docs/method/controllers.md#astsm.
 
 The gain adaptation is that of Y. Shtessel, M. Taleb and F. Plestan, "A novel adaptive-gain
 supertwisting sliding mode controller: methodology and application", Automatica 48 (2012)

@@ -1,4 +1,6 @@
-r"""Computed-torque control, CTC, on the nominal model (METHOD §8, the paper's baseline).
+r"""Computed-torque control, CTC, on the nominal model (the paper's baseline).
+
+See docs/method/controllers.md#ctc.
 
 .. math::
 

@@ -1,4 +1,6 @@
-r"""Han's nonlinear extended state observer (ESO) of every joint (METHOD §6, paper eq 43–51).
+r"""Han's nonlinear extended state observer (ESO) of every joint (paper eq 43–51).
+
+See docs/method/observer.md.
 
 Each joint is modelled as θ̈ = ψ + b τ with the lumped, unknown ψ (gravity, Coriolis, coupling,
 disturbance, model error) and a nominal input gain b0 ≈ b. With the measured angle y and the
@@ -14,9 +16,10 @@ rejection control", IEEE T-IE 56(3), 2009)
 ẑ1 estimates θ [rad], ẑ2 the velocity θ̇ [rad/s] that every controller uses, ẑ3 the lumped ψ
 [rad/s²].
 
-Departure from the printed paper: eq 48–51 have sign errors (the corrections enter with +k0i),
-write the observer for z̃ instead of ẑ, and multiply fal by σ². The form above is Han's standard
-one, as METHOD §6 prescribes.
+Departure from the printed paper: eq 48–51 as printed are not a usable observer (they mix the
+errors z̃ with the estimates ẑ, feed back z̃3 where ẑ3 belongs and multiply fal by σ²; what was
+printed and why, term by term: docs/method/observer.md#what-the-paper-printed). The form above is
+Han's standard one.
 
 Gains. The starting rule is the bandwidth parameterisation of a linear ESO, β1 = 3ω0,
 β2 = 3ω0², β3 = ω0³ (all three observer poles at −ω0). With fal, however, the gain seen by a
@@ -79,7 +82,9 @@ def _fal_core(x: np.ndarray, mag: np.ndarray, sigma: float, out: np.ndarray) -> 
 
 
 def fal(x: np.typing.ArrayLike, sigma: float, h: np.typing.ArrayLike) -> np.ndarray:
-    r"""Han's fal function: linear near zero, fractional power outside (METHOD §6).
+    r"""Han's fal function: linear near zero, fractional power outside.
+
+    See docs/method/observer.md#the-fal-function.
 
     .. math::
 
@@ -122,10 +127,10 @@ def nominal_b0(
     - ``coupled=True`` (the default): b0_j = (M̂⁻¹)_jj, the true input gain of joint j when
       every joint is driven (θ̈ = M⁻¹τ + ...); the other joints' torques enter ψ through the
       off-diagonal terms of M⁻¹.
-    - ``coupled=False``: b0_j = 1/M̂_jj, the gain with the other joints locked (METHOD §6's
-      example).
+    - ``coupled=False``: b0_j = 1/M̂_jj, the gain with the other joints locked (the example
+      of docs/method/observer.md#input-gain-b0).
 
-    Departure from METHOD §6's example: for this leg 1/M̂_jj underestimates the knee's input
+    Departure from that example: for this leg 1/M̂_jj underestimates the knee's input
     gain five-fold (1.99 against (M̂⁻¹)_33 = 9.53 /(kg·m²): the shank's coupling to the thigh
     makes the knee feel 0.105 kg·m², not 0.50), and in closed loop with the high-gain ASMC
     this mismatch made the observer's velocity error grow from about 0.1 to 1–2 rad/s at the

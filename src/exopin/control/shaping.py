@@ -14,7 +14,8 @@ position (a controller's feed-forward θ̈_r must be the second derivative of th
 with the quintic smoothstep s (C², ṡ = s̈ = 0 at both ends), so θ_ref(0) = θ_m(0),
 θ̇_ref(0) = θ̇_d(0), θ̈_ref(0) = θ̈_d(0), and θ_ref = θ_d from t = T_b on. The initial tracking
 error is then zero and no controller starts with an error-driven torque jump. The paper starts
-its runs at θ(0) ≠ θ_d(0) with no blend; this is an addition (METHOD §9 is silent).
+its runs at θ(0) ≠ θ_d(0) with no blend; this is an addition
+(docs/method/metrics.md#simulation-settings).
 
 **Motion limits** (:class:`MotionLimits`). The reference is kept inside [θ_min, θ_max] (the
 URDF's limits intersected with a clinical range of motion) by a C² soft clip: identity inside

@@ -1,4 +1,4 @@
-r"""Conventional sliding mode control, SMC, on the nominal model (METHOD §8).
+r"""Conventional sliding mode control, SMC, on the nominal model (docs/method/controllers.md#smc).
 
 .. math::
 

@@ -150,7 +150,8 @@ class SafetySupervisor:
         joint_names: the active joints (for the events).
         tau_e_limit: τ̄_e per joint [N·m] (``np.inf``: no interaction check).
         tau_e_time: t_e [s], how long |τ_e| may stay above τ̄_e.
-        rom_lower, rom_upper: the range of motion per joint [rad] (±inf: none).
+        rom_lower: the lower end of the range of motion per joint [rad] (−inf: none).
+        rom_upper: the upper end of the range of motion per joint [rad] (+inf: none).
         saturation_time: t_sat [s], how long in total the command may be saturated within the
             saturation window (``np.inf``: no saturation check).
         effort_limit: the actuators' limits [N·m].

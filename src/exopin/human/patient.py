@@ -1,4 +1,4 @@
-r"""The patient in the cuffs: interaction torque models (METHOD §3).
+r"""The patient in the cuffs: interaction torque models (docs/method/patient.md).
 
 The paper gives no formula for the interaction torque τ_e. exopin uses a cuff model: the
 patient's own intended motion θ_h(t) coupled to the robot through a stiffness K_h and a damping

@@ -1,7 +1,7 @@
 """Certified variable impedance: profiles, targets, the Theorem-2 SDP and its certificate.
 
-The path (METHOD §5): targets (:mod:`.targets`) ─► SDP, built then solved for each α
-(:mod:`.design`, :mod:`.search`) ─► :class:`ImpedanceDesign` with its :class:`Certificate`
+The path (docs/method/certificate.md): targets (:mod:`.targets`) ─► SDP, built then solved for
+each α (:mod:`.design`, :mod:`.search`) ─► :class:`ImpedanceDesign` with its :class:`Certificate`
 (dense check and Floquet test, :mod:`.certificate`) ─► ``.npz`` (:mod:`.result`) ─► the impedance
 loop of a run (:func:`load_design`, :func:`default_design`).
 """

@@ -17,7 +17,8 @@ fixed-step RK4 on the certification grid, or by :func:`scipy.integrate.solve_ivp
 cross-checks (:mod:`.floquet`).
 
 "Certified" means the corrected conditions hold with their margins on the dense grid, the
-profiles are positive definite there, and the Floquet radius is below 1 (METHOD §5).
+profiles are positive definite there, and the Floquet radius is below 1
+(docs/method/certificate.md#certified).
 """
 
 from __future__ import annotations

@@ -14,6 +14,8 @@ radius < 1 (they are a proof); a violation would be a bug in exopin.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from exopin.impedance.certificate import floquet_radius
@@ -28,7 +30,8 @@ def random_log_coefficients(rng: np.random.Generator, n: int, n_basis: int) -> n
 
     Half of the draws vary all three profiles (amplitudes U(0, 1.5)); the other half vary mostly
     M_d (amplitude U(0.5, 2.5), C_d and K_d U(0, 0.5)), because the two condition sets differ
-    only through Ṁ_d (METHOD §5): where Ṁ_d ⪯ 0 the paper's set is the weaker one.
+    only through Ṁ_d (docs/method/impedance.md#comparing-the-two-sets): where Ṁ_d ⪯ 0 the
+    paper's set is the weaker one.
     """
     out = np.empty((3, n_basis, n))
     vary_mass = rng.random() < 0.5
@@ -87,6 +90,7 @@ def run_experiment(
     climb_steps: int = 150,
     n_points: int = 400,
     steps: int = 800,
+    progress: Callable[[], None] | None = None,
 ) -> dict:
     """Run the experiment; return counts, Floquet radii and the hill-climb result.
 
@@ -100,6 +104,8 @@ def run_experiment(
         climb_steps: hill-climb steps from each.
         n_points: dense-grid points of the condition checks.
         steps: RK4 steps of the Floquet test.
+        progress: called after each profile is classified (``samples`` random ones, then up to
+            ``climb_starts × climb_steps`` hill-climb trials), for a progress bar.
     """
     rng = np.random.default_rng(seed)
     alphas = np.logspace(-2, 2, 41)
@@ -115,6 +121,8 @@ def run_experiment(
         )
         cats[key].append(radius)
         logs.append((key, radius, log_coef))
+        if progress is not None:
+            progress()
     result: dict = {"seed": seed, "samples": samples, "n": n, "period": period}
     for key, radii in cats.items():
         r = np.array(radii)
@@ -131,6 +139,8 @@ def run_experiment(
         for _ in range(climb_steps):
             trial = current + 0.15 * rng.standard_normal(current.shape)
             paper, corrected, r = classify(trial, period, alphas, n_points, steps)
+            if progress is not None:
+                progress()
             if paper and r > current_r:
                 current, current_r, current_c = trial, r, corrected
         if not current_r <= best_radius:  # also true for the first (nan)
@@ -165,3 +175,47 @@ def format_experiment(result: dict) -> str:
         + (" — UNSTABLE yet accepted by (32)–(33)" if c["max_radius"] >= 1.0 else "")
     )
     return "\n".join(lines)
+
+
+#: The README's table of the experiment, in the --gallery folder.
+GALLERY_NAME = "impedance_experiment.md"
+#: The rows of the table: the result's key and its label.
+CATEGORIES = (
+    ("both", "both sets"),
+    ("paper_only", "the paper's only"),
+    ("corrected_only", "the corrected only"),
+    ("neither", "neither"),
+)
+
+
+def experiment_markdown(result: dict) -> str:
+    """The README's table: the profiles each condition set accepts, and their Floquet radii.
+
+    ``exopin conditions --gallery DIR`` writes it to ``DIR/impedance_experiment.md``.
+    """
+    lines = [
+        f"Written by `scripts/impedance_experiment.py --gallery` ({result['samples']} random "
+        f"{result['n']}-joint profiles, "
+        f"seed {result['seed']}, T = {result['period']:g} s; accepted = some α in [0.01, 100] "
+        "1/s satisfies the set strictly): do not edit.",
+        "",
+        "| accepted by | profiles | largest Floquet radius | unstable |",
+        "|---|---:|---:|---:|",
+    ]
+    for key, label in CATEGORIES:
+        r = result[key]
+        lines.append(f"| {label} | {r['count']} | {r['max_radius']:.3g} | {r['unstable']} |")
+    count = {key: result[key]["count"] for key, _ in CATEGORIES}
+    neither = result["neither"]
+    c = result["climb"]
+    lines += [
+        "",
+        f"The paper's set accepts {count['both'] + count['paper_only']} profiles, the corrected "
+        f"set {count['both'] + count['corrected_only']}; "
+        f"{neither['count'] - neither['unstable']} stable profiles are rejected by both. A hill "
+        f"climb ({c['starts']} starts × {c['steps']} steps) that pushed the Floquet radius up "
+        f"while keeping the paper's conditions satisfied reached {c['max_radius']:.2g} (the "
+        "corrected set " + ("accepts" if c["corrected_accepts_it"] else "rejects") + " that "
+        "profile).",
+    ]
+    return "\n".join(lines) + "\n"

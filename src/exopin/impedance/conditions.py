@@ -3,7 +3,7 @@ r"""The Theorem-2 stability conditions, as printed (32)–(33) and corrected (32
 Impedance dynamics with τ_e = 0 (eq 31, e = θ_r − θ_d): M_d ë + C_d ė + K_d e = 0. The paper's
 Lyapunov function (eq 34) is V = ½ yᵀM_d y + ½ eᵀμe with y = ė + αe and
 μ = K_d + αC_d − α²M_d − αṀ_d. Differentiating along solutions, the cross terms in e and ė cancel
-and (METHOD §5)
+and (docs/method/impedance.md#derivation)
 
 .. math::
 
@@ -26,8 +26,9 @@ V̇ by −½[ėᵀṀ_d ė + (α²+2α) eᵀṀ_d e]), which yields the printed 
 The printed (33) is also not dimensionally homogeneous (α² + 2α adds 1/s² to 1/s), so its verdict
 depends on the unit of time; exopin evaluates it with t in seconds and α in 1/s.
 
-Neither set implies the other over a cycle (METHOD §5); both are only sufficient, and the Floquet
-test of :mod:`exopin.impedance.certificate` is the exact one. With constant M_d both sets reduce to
+Neither set implies the other over a cycle (docs/method/impedance.md#comparing-the-two-sets);
+both are only sufficient, and the Floquet test of :mod:`exopin.impedance.certificate` is the
+exact one. With constant M_d both sets reduce to
 Kronander & Billard's (IEEE T-RO 2016): αM_d − C_d ⪯ 0 and K̇_d + αĊ_d − 2αK_d ⪯ 0.
 
 Every condition is a polynomial in α with matrix coefficients that are linear in the profiles,
@@ -105,7 +106,7 @@ _RELAX_33 = (
 )
 _RELAX_MU = "raise K_d or C_d, or lower M_d there (V must stay positive definite)"
 
-#: The condition sets, as tables of terms (METHOD §5).
+#: The condition sets, as tables of terms (docs/method/impedance.md#the-corrected-conditions).
 CONDITIONS: dict[str, tuple[Condition, ...]] = {
     "corrected": (
         Condition(
@@ -153,7 +154,9 @@ def check_conditions(conditions: str) -> str:
 
 @dataclass(frozen=True)
 class Margins:
-    """The strictness margins of the conditions (METHOD §5: "≤ 0" alone proves no convergence).
+    """The strictness margins of the conditions: "≤ 0" alone proves no convergence.
+
+    See docs/method/impedance.md#the-corrected-conditions.
 
     Attributes:
         eps_32: ε of (32)/(32') [N·m·s/rad].
@@ -240,8 +243,8 @@ def lyapunov_rate(
 ) -> np.ndarray:
     """V̇ along solutions of M_d ë + C_d ė + K_d e = 0, shape (k,).
 
-    ``form="corrected"`` is the derivation of METHOD §5 (true along solutions);
-    ``form="paper"`` is the printed eq 37, kept to show that it is not.
+    ``form="corrected"`` is the derivation in docs/method/impedance.md#derivation (true along
+    solutions); ``form="paper"`` is the printed eq 37, kept to show that it is not.
     """
     e, de = np.atleast_2d(e), np.atleast_2d(de)
     s = samples
@@ -262,7 +265,8 @@ def _scalar_bound_coefficients(samples: ImpedanceSamples, condition: Condition) 
 
     By Weyl's (triangle) inequality λ_max(ΣX_i) ≤ Σλ_max(X_i), so g ≤ 0 (⪯ conditions, for the
     margin-free condition) is sufficient; for the ⪰ condition (μ) g is a lower bound of λ_min
-    and g ≥ 0 is sufficient. For (32') and (33') this is the bracket of METHOD §5.
+    and g ≥ 0 is sufficient. For (32') and (33') this is the bracket of
+    docs/method/impedance.md#bounds-on-alpha.
     """
     k = samples.Md.shape[0]
     s = np.zeros((k, 3))
@@ -282,7 +286,9 @@ def alpha_bracket(
     conditions: str = "corrected",
     alphas: ArrayLike | None = None,
 ) -> tuple[float, float] | None:
-    """The range of α for which the eigenvalue bounds of METHOD §5 certify the sampled profile.
+    """The range of α for which the eigenvalue bounds certify the sampled profile.
+
+    The bounds are those of docs/method/impedance.md#bounds-on-alpha.
 
     For the corrected set this is α ≤ min_t (λ_min(C_d) − ½λ_max(Ṁ_d))/λ_max(M_d) from (32')
     (eq 40 with its sign typo fixed) and λ_max(K̇_d) ≤ α(2λ_min(K_d) − λ_max(Ċ_d) + λ_min(M̈_d))

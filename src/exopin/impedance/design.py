@@ -1,4 +1,6 @@
-"""The Theorem-2 design as a semidefinite program: build once, then solve for each α (METHOD §5).
+"""The Theorem-2 design as a semidefinite program: build once, then solve for each α.
+
+See docs/method/certificate.md#the-design-sdp.
 
 This module builds the problem; :mod:`.solve` solves it at a given α, :mod:`.search` searches α.
 
@@ -153,6 +155,45 @@ class DesignProblem:
         return ImpedanceProfile(mats["M_d"], mats["C_d"], mats["K_d"], self.targets.joint_names)
 
 
+def check_design_settings(
+    targets: ImpedanceTargets,
+    period: float,
+    grid: int,
+    conditions: str = "corrected",
+    *,
+    n_basis: int = 20,
+    design_factor: float = 2.0,
+    structure: str = "auto",
+    solver: str = "CLARABEL",
+) -> tuple[str, str]:
+    """Check the settings of :func:`build_design_problem` (``exopin design`` does it first).
+
+    Returns:
+        The cvxpy name of the solver and the structure (``"auto"`` resolved).
+
+    Raises:
+        ConfigError: a setting out of range (the grid shorter than twice the knots, ...).
+        SolverError: the solver is not an installed SDP solver.
+    """
+    check_conditions(conditions)
+    solver = check_solver(solver)
+    if not (np.isfinite(period) and period > 0):
+        raise ConfigError(f"period must be a positive number of seconds, got {period}")
+    if int(grid) != grid or grid < 2 * n_basis:
+        raise ConfigError(
+            f"grid must be an integer of at least 2 × knots = {2 * n_basis}, got {grid}"
+        )
+    if not design_factor >= 1.0:
+        raise ConfigError(f"design_factor must be >= 1, got {design_factor}")
+    if structure == "auto":
+        structure = "diagonal" if targets.is_diagonal else "full"
+    if structure not in ("diagonal", "full"):
+        raise ConfigError(f"structure must be 'auto', 'diagonal' or 'full', got {structure!r}")
+    if structure == "diagonal" and not targets.is_diagonal:
+        raise ConfigError("structure 'diagonal' needs diagonal targets; use 'full' or 'auto'")
+    return solver, structure
+
+
 def build_design_problem(
     targets: ImpedanceTargets,
     period: float,
@@ -188,23 +229,11 @@ def build_design_problem(
         The :class:`DesignProblem`.
     """
     start = time.perf_counter()
-    check_conditions(conditions)
-    solver = check_solver(solver)
+    solver, structure = check_design_settings(
+        targets, period, grid, conditions, n_basis=n_basis, design_factor=design_factor,
+        structure=structure, solver=solver,
+    )  # fmt: skip
     margins = Margins() if margins is None else margins
-    if not (np.isfinite(period) and period > 0):
-        raise ConfigError(f"period must be a positive number of seconds, got {period}")
-    if int(grid) != grid or grid < 2 * n_basis:
-        raise ConfigError(
-            f"grid must be an integer of at least 2 × knots = {2 * n_basis}, got {grid}"
-        )
-    if not design_factor >= 1.0:
-        raise ConfigError(f"design_factor must be >= 1, got {design_factor}")
-    if structure == "auto":
-        structure = "diagonal" if targets.is_diagonal else "full"
-    if structure not in ("diagonal", "full"):
-        raise ConfigError(f"structure must be 'auto', 'diagonal' or 'full', got {structure!r}")
-    if structure == "diagonal" and not targets.is_diagonal:
-        raise ConfigError("structure 'diagonal' needs diagonal targets; use 'full' or 'auto'")
     grid, n = int(grid), targets.n
     lift = Lift(n, structure)
     phase = np.arange(grid) / grid

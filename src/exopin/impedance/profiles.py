@@ -1,4 +1,6 @@
-r"""Smooth periodic impedance profiles M_d(φ), C_d(φ), K_d(φ) of the gait phase (METHOD §4–5).
+r"""Smooth periodic impedance profiles M_d(φ), C_d(φ), K_d(φ) of the gait phase.
+
+See docs/method/impedance.md#smooth-periodic-profiles.
 
 Each profile is an n×n symmetric matrix function of the gait phase φ = (t mod T)/T ∈ [0, 1),
 written as a uniform periodic cubic B-spline with matrix coefficients:

@@ -457,3 +457,71 @@ def load_design(
             f"{design.period:g}) or run at the period it was designed for"
         )
     return design
+
+
+def design_markdown(design: ImpedanceDesign) -> str:
+    """The README's table of a certified design: K_d per joint, the certificate's margins.
+
+    ``exopin design --gallery DIR`` writes it to ``DIR/impedance_<conditions>.md``.
+    """
+    from exopin.impedance.conditions import CONDITIONS
+
+    c = design.certificate
+    phase = dense_phase(design.grid, design.dense_factor)
+    designed = design.profile.evaluate_phase(phase, design.period).Kd
+    lines = [
+        "Written by `scripts/design_impedance.py --gallery` (conditions "
+        f"{design.conditions}, structure {design.structure}, grid {design.grid}, T = "
+        f"{design.period:g} s): do not edit.",
+        "",
+        "| joint | K_d target, min–max [N·m/rad] | K_d designed, min–max [N·m/rad] |",
+        "|---|---|---|",
+    ]
+    target = design.targets.sample(phase)["K_d"] if design.targets is not None else None
+    for j, joint in enumerate(design.joint_names):
+        d = designed[:, j, j]
+        cell = "—" if target is None else f"{target[:, j, j].min():.4g}–{target[:, j, j].max():.4g}"
+        lines.append(f"| {joint.replace('_', ' ')} | {cell} | {np.min(d):.4g}–{np.max(d):.4g} |")
+    r = c.required
+    lines += [
+        "",
+        f"| condition (α = {c.alpha:.4g} 1/s, {c.n_dense}-point grid) | margin | required | "
+        "binds at [% of the cycle] |",
+        "|---|---:|---:|---:|",
+    ]
+    units = ("N·m·s/rad", "N·m/(rad·s)", "N·m/rad")
+    for cond, margin, need, at, unit in zip(
+        CONDITIONS["corrected"],
+        (c.margin_32, c.margin_33, c.margin_mu),
+        (r.eps_32, r.eps_33, r.mu_min),
+        (c.phase_32, c.phase_33, c.phase_mu),
+        units,
+        strict=True,
+    ):
+        lines.append(
+            f"| {cond.label} {cond.formula} | {margin:.4g} {unit} | {need:g} | {100 * at:.0f} |"
+        )
+    for cond, margin, need, at, unit in zip(
+        CONDITIONS["paper"],
+        (c.paper_margin_32, c.paper_margin_33),
+        (r.eps_32, r.eps_33),
+        (c.paper_phase_32, c.paper_phase_33),
+        units[:2],
+        strict=True,
+    ):
+        lines.append(
+            f"| paper {cond.label} {cond.formula} | {margin:.4g} {unit} | {need:g} | "
+            f"{100 * at:.0f} |"
+        )
+    lines += [
+        "",
+        f"Floquet spectral radius {c.floquet_radius:.2g} ("
+        + ("stable" if c.floquet_ok else "UNSTABLE")
+        + "); smallest eigenvalues over the cycle: "
+        + ", ".join(f"{k} {v:.4g}" for k, v in c.min_eig.items())
+        + "; "
+        + ("certified" if c.certified else "NOT certified")
+        + " (corrected conditions with their margins and Floquet radius < 1); the paper's "
+        + ("conditions hold with the same margins." if c.paper_ok else "conditions fail."),
+    ]
+    return "\n".join(lines) + "\n"

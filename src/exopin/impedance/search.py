@@ -1,14 +1,17 @@
-"""Design an impedance: the α search around the SDP, then the certificate (METHOD §5).
+"""Design an impedance: the α search around the SDP, then the certificate.
+
+See docs/method/certificate.md#the-alpha-search.
 
 α enters the conditions bilinearly, so it is searched outside the SDP. The eigenvalue bounds of
-METHOD §5, applied to the least-squares fit of the targets, bracket it: α ≤ (λ_min(C_d) −
-½λ_max(Ṁ_d))/λ_max(M_d) from (32') and λ_max(K̇_d) ≤ α(2λ_min(K_d) − λ_max(Ċ_d) + λ_min(M̈_d))
-from (33') (:func:`~exopin.impedance.conditions.alpha_bracket`). The design may move the profiles
-within their tolerance band, which moves the feasible α too, so the search covers that bracket
-widened by 2× on each side: a log-spaced scan, then a bounded Brent refinement (golden section
-with parabolic steps, :func:`scipy.optimize.minimize_scalar`) of the objective around the best
-scan point. When several α reach the same optimum (a target that already satisfies the
-conditions), the geometric middle of that range is taken, the α farthest from both bounds.
+docs/method/impedance.md#bounds-on-alpha, applied to the least-squares fit of the targets, bracket
+it: α ≤ (λ_min(C_d) − ½λ_max(Ṁ_d))/λ_max(M_d) from (32') and λ_max(K̇_d) ≤ α(2λ_min(K_d) −
+λ_max(Ċ_d) + λ_min(M̈_d)) from (33') (:func:`~exopin.impedance.conditions.alpha_bracket`). The
+design may move the profiles within their tolerance band, which moves the feasible α too, so the
+search covers that bracket widened by 2× on each side: a log-spaced scan, then a bounded Brent
+refinement (golden section with parabolic steps, :func:`scipy.optimize.minimize_scalar`) of the
+objective around the best scan point. When several α reach the same optimum (a target that already
+satisfies the conditions), the geometric middle of that range is taken, the α farthest from both
+bounds.
 """
 
 from __future__ import annotations

@@ -42,6 +42,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -325,7 +326,7 @@ class ImpedanceTargets:
         joint_names: Sequence[str],
         schedule: Callable[[str, str], tuple[np.ndarray, np.ndarray]] | None = None,
         rules: Mapping[str, str] | None = None,
-        **kwargs,
+        **kwargs: Any,
     ) -> ImpedanceTargets:
         """The clinical default targets for the joints (module docstring).
 

@@ -1,10 +1,11 @@
-"""Design timings against the grid size: build, compile and solve apart (for scripts/benchmark.py).
+"""Design timings against the grid size: build, compile and solve apart (``exopin benchmark``).
 
 Wall-clock numbers on a shared machine: measurements to report, never assertions in tests.
 """
 
 from __future__ import annotations
 
+import os
 import time
 from collections.abc import Sequence
 
@@ -15,6 +16,8 @@ from exopin.impedance.solve import solve_design
 from exopin.impedance.targets import ImpedanceTargets
 
 DEFAULT_JOINTS = ("hip_abduction", "hip_flexion", "knee_flexion")
+#: The design-time targets of the 200-point 3×3 design [s]: at a fixed α, and with the α search.
+TIME_TARGETS = {"grid": 200, "fixed_total_s": 0.5, "auto_total_s": 2.0}
 
 
 def benchmark_design(
@@ -76,3 +79,46 @@ def format_benchmark(rows: list[dict]) -> str:
             f"{r.get('auto_solves', 0):>6}"
         )
     return "\n".join(lines)
+
+
+def benchmark_markdown(rows: list[dict]) -> str:
+    """The README's table of the design times, and whether the 200-point targets are met.
+
+    Args:
+        rows: the rows of :func:`benchmark_design` (with the α search).
+    """
+    lines = [
+        "Written by `scripts/design_impedance.py --benchmark --gallery` (the 3×3 default targets; "
+        f"seconds, wall clock on "
+        f"{os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f} at the end; "
+        '"auto α" includes the certificate): do not edit.',
+        "",
+        "| structure | grid | build | compile | solve | certify | fixed α total | auto α total "
+        "(solves) |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['structure']} | {r['grid']} | {r['build_s']:.3f} | {r['compile_s']:.3f} | "
+            f"{r['solve_s']:.3f} | {r['certify_s']:.3f} | {r['fixed_total_s']:.3f} | "
+            f"{r.get('auto_total_s', float('nan')):.3f} ({r.get('auto_solves', 0)}) |"
+        )
+    grid = TIME_TARGETS["grid"]
+    verdicts = []
+    for r in rows:
+        if r["grid"] != grid or "auto_total_s" not in r:
+            continue
+        words = [
+            f"{label} {r[key]:.2f} s: " + ("met" if r[key] < TIME_TARGETS[key] else "missed")
+            for label, key in (("fixed α", "fixed_total_s"), ("auto α", "auto_total_s"))
+        ]
+        verdicts.append(f"{r['structure']} targets " + ", ".join(words))
+    if verdicts:
+        lines += [
+            "",
+            f"The {grid}-point targets (< {TIME_TARGETS['fixed_total_s']:g} s at a fixed α, "
+            f"< {TIME_TARGETS['auto_total_s']:g} s with the α search): "
+            + "; ".join(verdicts)
+            + ".",
+        ]
+    return "\n".join(lines) + "\n"

@@ -40,8 +40,11 @@ Validation
 Paths in a configuration (``robot.urdf``, ``scenario.trajectory``: see :data:`PATH_KEYS`) are
 relative to the folder of the file that sets them, whatever the working directory; a command-line
 value is relative to the working directory. ``load_config`` makes them absolute as it reads each
-file. A value that is a name (an example-robot-data model such as ``"human"``, a named reference
-such as ``"natural"``) stays a name.
+file. A relative path that does not exist there but names a shipped file
+(``urdf/exo_leg_3dof.urdf``) is that shipped file (:mod:`exopin.io.shipped`: from a checkout or an
+installed wheel alike), and so is a ``--config`` file such as ``configs/rule_gains.toml``
+(:func:`config_file`). A value that is a name (an example-robot-data model such as ``"human"``, a
+named reference such as ``"natural"``) stays a name.
 """
 
 from __future__ import annotations
@@ -60,6 +63,7 @@ from typing import Any
 import numpy as np
 
 from exopin.errors import ConfigError
+from exopin.io.shipped import shipped_file, shipped_root
 
 #: The shipped default configuration.
 DEFAULT_CONFIG = Path(__file__).resolve().parents[1] / "configs" / "default.toml"
@@ -401,10 +405,11 @@ PATH_KEYS: dict[tuple[str, str], Any] = {
 def resolve_config_path(value: str, base: Path) -> str:
     """The absolute form of a path given relative to ``base`` (a config file's folder, or cwd).
 
-    A path that is not under ``base`` but is under the exopin checkout is taken from there: the
-    configurations shipped in ``configs/`` name the shipped URDFs as ``urdf/...``, relative to the
-    checkout. A path found nowhere is returned relative to ``base``, so that the error names the
-    place where it was looked for.
+    A path that is not under ``base`` but is a shipped file is taken from the shipped data
+    (:func:`exopin.io.shipped.shipped_root`: the checkout, or the installed wheel's
+    ``exopin/share``): the shipped configurations name the shipped URDFs as ``urdf/...``. A path
+    found nowhere is returned relative to ``base``, so that the error names the place where it
+    was looked for.
 
     Args:
         value: the path as written.
@@ -416,8 +421,9 @@ def resolve_config_path(value: str, base: Path) -> str:
     path = Path(value).expanduser()
     if path.is_absolute():
         return str(path)
-    candidates = [base / path, Path(__file__).resolve().parents[3] / path]
-    found = next((c for c in candidates if c.exists()), candidates[0])
+    found = base / path
+    if not found.exists() and (shipped_root() / path).exists():
+        found = shipped_root() / path
     return os.path.normpath(found.absolute())
 
 
@@ -461,7 +467,7 @@ def load_config(
     """Read the shipped defaults, merge user files and dotted overrides over them, and validate.
 
     Every path-valued key (:data:`PATH_KEYS`) is made absolute as its file is read: relative to
-    that file's folder (the shipped defaults: to the package's, then the checkout's), and for
+    that file's folder, then to the shipped data (:func:`resolve_config_path`), and for
     ``overrides`` relative to the working directory. The merge rule and the checks are those of
     the module docstring.
 
@@ -503,7 +509,7 @@ def load_config_with_sources(
     config = _merge({}, shipped, SCHEMA, (), SOURCE_SHIPPED, sources)
     paths = [] if path is None else [path] if isinstance(path, str | Path) else list(path)
     for one in paths:
-        file = Path(one).expanduser()
+        file = config_file(one)
         label = str(file.absolute())
         user = _read_toml(file)
         _check_keys(user, SCHEMA, (), label)
@@ -530,6 +536,27 @@ def load_config_with_sources(
     _check_values(config, SCHEMA, (), provenance)
     _check_together(config, provenance)
     return config, provenance
+
+
+def config_file(path: str | Path) -> Path:
+    """The file a ``--config`` path names: as given, else the shipped example of that name.
+
+    A relative path that does not exist from the working directory but names a shipped example
+    configuration (``configs/rule_gains.toml``, as the documentation writes it) is that shipped
+    file (:func:`exopin.io.shipped.shipped_file`), so that the documented commands work from any
+    folder once exopin is installed. Anything else is returned as given (``~`` expanded), and
+    reading it reports what is wrong with it.
+
+    Args:
+        path: the path as the user gave it.
+
+    Returns:
+        The path to read.
+    """
+    file = Path(path).expanduser()
+    if file.is_absolute() or file.exists() or file.is_symlink():
+        return file
+    return shipped_file(file) or file
 
 
 def _read_toml(path: Path) -> dict[str, Any]:

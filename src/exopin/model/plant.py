@@ -4,11 +4,11 @@ r"""The true plant: forward dynamics (ABA) of the perturbed model, integrated at
 
     M(θ)\,θ̈ + C(θ, θ̇)\,θ̇ + G(θ) = \operatorname{sat}(τ) + τ_e − τ_d
 
-(paper eq 2–3 with the interaction torque added, METHOD.md §1). Nothing is hand-written: ABA gives
-θ̈ for the generalised force on the right-hand side. The inputs are held constant over one step
-(zero-order hold, as a digital controller applies them) and the state is advanced by classical
-fourth-order Runge–Kutta, optionally in several substeps. Torque saturation at the URDF ``effort``
-limits happens here, once.
+(paper eq 2–3 with the interaction torque added, docs/method/plant.md#dynamics). Nothing is
+hand-written: ABA gives θ̈ for the generalised force on the right-hand side. The inputs are held
+constant over one step (zero-order hold, as a digital controller applies them) and the state is
+advanced by classical fourth-order Runge–Kutta, optionally in several substeps. Torque saturation
+at the URDF ``effort`` limits happens here, once.
 
 Optional joint friction of the drives (off by default; an addition to the paper's plant, for the
 robustness to unmodelled actuator dynamics it claims):

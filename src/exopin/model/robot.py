@@ -19,19 +19,24 @@ import numpy as np
 import pinocchio as pin
 
 from exopin.errors import JointNotFound, RobotError, RobotFileNotFound
+from exopin.io import shipped
 
 #: Joint model short names that exopin accepts as active joints (1-DOF revolute joints).
 _REVOLUTE = ("JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned")
 
 
 def repo_root() -> Path:
-    """The root of the exopin source tree (``urdf/``, ``configs/`` live there)."""
+    """The top level of the exopin checkout this package runs from (``src/exopin/..``).
+
+    Only meaningful in a checkout (tests, scripts, reports); shipped data is found with
+    :func:`exopin.io.shipped.shipped_root`, which also works from an installed wheel.
+    """
     return Path(__file__).resolve().parents[3]
 
 
 def urdf_dir() -> Path:
-    """The folder of the shipped exoskeleton URDFs."""
-    return repo_root() / "urdf"
+    """The folder of the shipped exoskeleton URDFs (the checkout's ``urdf/``, or the wheel's)."""
+    return shipped.urdf_dir()
 
 
 def default_urdf() -> Path:

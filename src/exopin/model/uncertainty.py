@@ -1,4 +1,6 @@
-"""Perturbed copies of a model: the "true" plant that the controllers never see (METHOD.md §2).
+"""Perturbed copies of a model: the "true" plant that the controllers never see.
+
+See docs/method/plant.md#parametric-uncertainty.
 
 Every link mass, centre-of-mass offset, rotational inertia and joint placement (link length) is
 scaled by (1 + δ) with |δ| ≤ the requested level, one δ per parameter, drawn from a seeded

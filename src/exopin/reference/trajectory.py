@@ -25,8 +25,9 @@ turns that kink into a 50 rad/s² spike at heel strike whose inverse dynamics ne
 hip, beyond the actuator; ten harmonics stay within 0.15° of every sample and need 89 N·m.
 
 The patient's intent θ_h is the therapist's θ_d with a phase lag and a smaller amplitude at some
-joints (METHOD §3): :meth:`GaitTrajectory.shifted` and :meth:`GaitTrajectory.scaled` give such
-copies, exactly (no refitting): θ_h(t) = c + g ⊙ (θ_d(t − lag) − c), with c the cycle mean.
+joints (docs/method/patient.md#patient-intent): :meth:`GaitTrajectory.shifted` and
+:meth:`GaitTrajectory.scaled` give such copies, exactly (no refitting):
+θ_h(t) = c + g ⊙ (θ_d(t − lag) − c), with c the cycle mean.
 """
 
 from __future__ import annotations
@@ -40,7 +41,7 @@ from scipy.interpolate import CubicSpline, PPoly
 from exopin.errors import TrajectoryError
 
 DEFAULT_PERIOD = 1.1
-"""Default gait period T [s] (one cycle of natural walking, METHOD §9)."""
+"""Default gait period T [s] (one cycle of natural walking, docs/method/metrics.md)."""
 
 
 def _check_period(period: float) -> float:

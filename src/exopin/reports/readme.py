@@ -1,10 +1,11 @@
-"""Results generated, never typed: the README's generated blocks, and where results came from.
+"""Results generated, never typed: the generated blocks of the README and the docs, and provenance.
 
-**Generated blocks.** A block of ``README.md`` (or of any Markdown file) between the lines
+**Generated blocks.** A block of a Markdown document (``README.md``, a page of ``docs/``) between
+the lines
 
 .. code-block:: markdown
 
-    <!-- generated: viz/paper_natural.md -->
+    <!-- generated: ../../viz/paper_natural.md -->
     ...
     <!-- end generated -->
 
@@ -12,8 +13,10 @@ holds the content of the named file (a path relative to the Markdown file's fold
 script; :func:`sync` replaces every block's content with its file's, :func:`check` fails when they
 differ. The markers may be indented (a table inside a list item): the content then gets the
 opening marker's indentation, and a blank line separates it from each marker. Any file may be
-included; :data:`README_BLOCKS` lists those the
-README must include.
+included. :data:`DOCUMENTS` lists the documents and the gallery files each must include;
+:func:`documents` adds every other page of ``docs/`` that has a block, and :func:`sync_all` and
+:func:`check_all` (what ``python scripts/sync_readme.py`` and its ``--check`` run, :func:`main`)
+go over all of them.
 
 **Provenance.** A committed result of a long study (the robustness study, the safety report, the
 robot family, the gallery) records the commit and the hash of exopin's source it was produced with
@@ -38,6 +41,7 @@ import difflib
 import fnmatch
 import json
 import math
+import os
 import re
 import shlex
 import subprocess
@@ -52,26 +56,39 @@ from exopin.errors import ExopinError
 BEGIN = re.compile(r"^(?P<indent>[ \t]*)<!-- generated: (?P<path>[^\s>]+) -->[ \t]*$")
 #: The closing marker of a generated block.
 END = "<!-- end generated -->"
-#: The blocks README.md must have (one each); other blocks are allowed.
-README_BLOCKS = (
-    "viz/paper_natural.md",
-    "viz/paper_second.md",
-    "viz/table2.md",
-    "viz/paper_verdicts.md",
-    "viz/robustness_natural.md",
-    "viz/robustness_second.md",
-    "viz/robustness_verdicts.md",
-    "viz/impedance_corrected.md",
-    "viz/impedance_paper.md",
-    "viz/impedance_benchmark.md",
-    "viz/impedance_experiment.md",
-    "viz/safety_resist.md",
-    "viz/safety_start.md",
-    "viz/safety_realism.md",
-    "viz/safety_energy.md",
-    "viz/safety_effort.md",
-    "viz/performance.md",
-)
+#: The documents with generated blocks, as paths from the repository root, each with the gallery
+#: files (also from the root) it must include; another page of ``docs/`` that has a block is
+#: synchronised and checked too (:func:`documents`). The README keeps no result table: it links to
+#: the results pages.
+DOCUMENTS: dict[str, tuple[str, ...]] = {
+    "README.md": (),
+    "docs/results/paper.md": (
+        "viz/paper_natural.md",
+        "viz/paper_second.md",
+        "viz/table2.md",
+        "viz/paper_verdicts.md",
+    ),
+    "docs/results/robustness.md": (
+        "viz/robustness_natural.md",
+        "viz/robustness_second.md",
+        "viz/robustness_verdicts.md",
+    ),
+    "docs/results/impedance.md": (
+        "viz/impedance_corrected.md",
+        "viz/impedance_paper.md",
+        "viz/impedance_benchmark.md",
+        "viz/impedance_experiment.md",
+    ),
+    "docs/results/safety.md": (
+        "viz/safety_resist.md",
+        "viz/safety_start.md",
+        "viz/safety_realism.md",
+        "viz/safety_energy.md",
+        "viz/safety_effort.md",
+    ),
+    "docs/results/performance.md": ("viz/performance.md",),
+    "docs/results/family.md": ("viz/family.md",),
+}
 #: The gallery's manifest of where each of its files came from (:func:`record_provenance`).
 MANIFEST = "provenance.json"
 #: How to regenerate a gallery file, by file-name pattern (the first match applies).
@@ -224,7 +241,8 @@ def sync(readme: str | Path, required: Sequence[str] = ()) -> list[str]:
 
     Args:
         readme: the Markdown file (paths in its markers are relative to its folder).
-        required: files that must have a block (e.g. :data:`README_BLOCKS`).
+        required: files that must have a block, as its markers write them (relative to its
+            folder; :func:`required_blocks`).
 
     Raises:
         ReadmeError: a malformed block, a missing file, or a required block that is missing.
@@ -245,7 +263,8 @@ def check(readme: str | Path, required: Sequence[str] = ()) -> None:
 
     Args:
         readme: the Markdown file.
-        required: files that must have a block (e.g. :data:`README_BLOCKS`).
+        required: files that must have a block, as its markers write them (relative to its
+            folder; :func:`required_blocks`).
 
     Raises:
         ReadmeError: a block differs (naming each), is malformed, names a missing file, or a
@@ -261,6 +280,114 @@ def check(readme: str | Path, required: Sequence[str] = ()) -> None:
             f"{', '.join(changed)} differ{'' if len(changed) > 1 else 's'} from the "
             f"file{'s' if len(changed) > 1 else ''}; run python scripts/sync_readme.py"
         )
+
+
+def documents(root: str | Path = ROOT) -> list[Path]:
+    """The Markdown documents whose generated blocks are kept in sync, in order.
+
+    Every document of :data:`DOCUMENTS`, then every other page of ``docs/`` (recursively) that has
+    an opening marker.
+
+    Args:
+        root: the repository root.
+
+    Raises:
+        ReadmeError: a document of :data:`DOCUMENTS` does not exist.
+    """
+    root = Path(root)
+    out = []
+    for name in DOCUMENTS:
+        path = root / name
+        if not path.is_file():
+            raise ReadmeError(
+                f"{name} does not exist; it must hold the generated blocks of "
+                f"{', '.join(DOCUMENTS[name]) or 'nothing'} (exopin.reports.readme.DOCUMENTS)"
+            )
+        out.append(path)
+    listed = set(out)
+    for path in sorted((root / "docs").rglob("*.md")):
+        if path in listed:
+            continue
+        text = path.read_text(encoding="utf-8")
+        if any(BEGIN.match(line) for line in text.splitlines()):
+            out.append(path)
+    return out
+
+
+def required_blocks(document: str | Path, root: str | Path = ROOT) -> tuple[str, ...]:
+    """The blocks ``document`` must have (:data:`DOCUMENTS`), as its markers write them.
+
+    Args:
+        document: the Markdown file.
+        root: the repository root.
+
+    Returns:
+        The gallery files relative to the document's folder (``../../viz/table2.md`` for a page
+        of ``docs/results/``); nothing for a document :data:`DOCUMENTS` does not list.
+    """
+    root, path = Path(root).resolve(), Path(document).resolve()
+    try:
+        name = path.relative_to(root).as_posix()
+    except ValueError:
+        return ()
+    return tuple(
+        Path(os.path.relpath(root / file, path.parent)).as_posix()
+        for file in DOCUMENTS.get(name, ())
+    )
+
+
+def _shown(path: Path, root: Path) -> str:
+    try:
+        return path.resolve().relative_to(root.resolve()).as_posix()
+    except ValueError:
+        return str(path)
+
+
+def sync_all(root: str | Path = ROOT) -> dict[str, list[str]]:
+    """Rewrite the generated blocks of every document (:func:`documents`) from their files.
+
+    Args:
+        root: the repository root.
+
+    Returns:
+        ``{document (from the root): the blocks that changed}``, for every document.
+
+    Raises:
+        ReadmeError: as :func:`sync`, for the first document that fails.
+    """
+    root = Path(root)
+    return {_shown(path, root): sync(path, required_blocks(path, root)) for path in documents(root)}
+
+
+def check_all(root: str | Path = ROOT) -> list[str]:
+    """Fail when a generated block of any document (:func:`documents`) differs from its file.
+
+    Args:
+        root: the repository root.
+
+    Returns:
+        The documents checked (from the root).
+
+    Raises:
+        ReadmeError: one message naming every document and block that differs (or the first
+            malformed block, missing file or missing required block).
+    """
+    root = Path(root)
+    drifts, checked = [], []
+    for path in documents(root):
+        text = _read(path)
+        _require(text, path, required_blocks(path, root))
+        changed = drifted(text, path.parent, path.name)
+        shown = _shown(path, root)
+        checked.append(shown)
+        if changed:
+            drifts.append(f"{shown} ({', '.join(changed)})")
+    if drifts:
+        raise ReadmeError(
+            f"generated blocks differ from their files in {'; '.join(drifts)}; run python "
+            "scripts/sync_readme.py"
+        )
+    return checked
 
 
 def _read(path: Path) -> str:
@@ -472,6 +599,132 @@ def stale(folder: str | Path, exact: Sequence[str] = (), current: str | None = N
             continue
         out.append(f"stale: {shown} {why}; regenerate with: {hint}")
     return out
+
+
+# -- the command (scripts/sync_readme.py) ----------------------------------------------------
+
+#: The command's description (``python scripts/sync_readme.py --help``).
+USAGE = """Write the generated blocks of the README and the docs from the files scripts write; check
+them; flag stale results.
+
+A block between '<!-- generated: FILE -->' and '<!-- end generated -->' holds FILE (a path
+relative to the Markdown file's folder, e.g. ../../viz/paper_natural.md in docs/results/); the
+documents are README.md and every page of docs/ that has a block (exopin.reports.readme.DOCUMENTS
+lists those that must have which).
+
+    python scripts/sync_readme.py                 # rewrite every block of every document
+    python scripts/sync_readme.py --check         # fail (exit 2) if a block differs; warn on stale
+    python scripts/sync_readme.py --stale         # only list the committed results made with
+                                                  # another source than the current one
+    python scripts/sync_readme.py --compare DIR   # fail if the reproduction in DIR (written by
+                                                  # reproduce_paper.py --out DIR) differs from viz/
+    python scripts/sync_readme.py --document docs/results/paper.md   # one document only
+
+A stale result is a warning, not a failure (a study takes minutes): the warning names the command
+that regenerates it.
+"""
+
+
+def _parser() -> Any:
+    import argparse
+
+    p = argparse.ArgumentParser(
+        prog="sync_readme.py",
+        description=USAGE,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument(
+        "--document",
+        "--readme",
+        action="append",
+        metavar="FILE",
+        help="a Markdown document to synchronise or check; repeatable (default: README.md and "
+        "every page of docs/ that has a generated block)",
+    )
+    p.add_argument(
+        "--gallery",
+        default=str(ROOT / "viz"),
+        help="the committed results (default: the repository's viz/)",
+    )
+    mode = p.add_mutually_exclusive_group()
+    mode.add_argument(
+        "--check", action="store_true", help="fail if a block differs; write nothing (default: off)"
+    )
+    mode.add_argument(
+        "--stale", action="store_true", help="only list stale committed results (default: off)"
+    )
+    mode.add_argument(
+        "--compare",
+        metavar="DIR",
+        help="fail if the paper reproduction's compact outputs in DIR differ from the gallery's "
+        "(default: no comparison)",
+    )
+    return p
+
+
+def _compare(fresh: str, gallery: str) -> int:
+    import sys
+
+    from exopin.studies.paper import GALLERY_FILES
+
+    diffs = compare_outputs(fresh, gallery, GALLERY_FILES)
+    if diffs:
+        print("".join(diffs), file=sys.stderr, end="")
+        raise ReadmeError(
+            f"{len(diffs)} of the committed reproduction files in {gallery} differ from what "
+            f"scripts/reproduce_paper.py writes now (diff above); regenerate with: "
+            f"{regenerate_hint('paper_')} && python scripts/sync_readme.py"
+        )
+    print(f"the reproduction in {fresh} equals {gallery}: {', '.join(GALLERY_FILES)}")
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python scripts/sync_readme.py``: synchronise or check the documents' generated blocks.
+
+    Args:
+        argv: the command line without the program (default: ``sys.argv[1:]``).
+
+    Returns:
+        0; a failure raises :class:`ReadmeError` (one ``error:`` line and exit status 2 under
+        :func:`exopin.cli.common.run`).
+    """
+    import sys
+
+    from exopin.studies.paper import GALLERY_FILES
+
+    args = _parser().parse_args(argv)
+    if args.compare:
+        return _compare(args.compare, args.gallery)
+    if args.check or args.stale:
+        for line in stale(args.gallery, exact=GALLERY_FILES):
+            print(f"warning: {line}", file=sys.stderr)
+        if args.stale:
+            return 0
+    done: dict[str, list[str]] = {}
+    if args.document is None and args.check:
+        names = check_all()
+    elif args.document is None:
+        done = sync_all()
+        names = list(done)
+    else:
+        names = []
+        for document in map(Path, args.document):
+            required = required_blocks(document)
+            if args.check:
+                check(document, required)
+            else:
+                done[str(document)] = sync(document, required)
+            names.append(str(document))
+    if args.check:
+        print(f"every generated block equals its file: {', '.join(names)}")
+        return 0
+    for name, changed in done.items():
+        if changed:
+            print(f"{name}: rewrote {', '.join(changed)}")
+    if not any(done.values()):
+        print(f"every generated block already equals its file: {', '.join(names)}")
+    return 0
 
 
 # -- the tables of the longer studies --------------------------------------------------------

@@ -11,16 +11,21 @@ from typing import Any
 import numpy as np
 
 from exopin.errors import ConfigError
-from exopin.model.robot import PassiveJoint, Robot, load_robot, repo_root
+from exopin.io.shipped import shipped_root
+from exopin.model.robot import PassiveJoint, Robot, load_robot
 from exopin.reference import GaitTrajectory, load_reference
 
 
 def resolve_path(value: str, base: Path | None = None) -> Path:
-    """A path from a configuration: as given if it exists, else relative to the config or repo."""
+    """A path from a configuration: as given if it exists, else relative to the config or shipped.
+
+    The shipped data (:func:`exopin.io.shipped.shipped_root`) is the checkout's, or the installed
+    wheel's.
+    """
     path = Path(value)
     if path.is_absolute() or path.exists():
         return path
-    for root in (base, repo_root()):
+    for root in (base, shipped_root()):
         if root is not None and (root / path).exists():
             return root / path
     return path

@@ -1,4 +1,6 @@
-"""The world around the robot: bounded disturbances and sensor noise (METHOD §2).
+"""The world around the robot: bounded disturbances and sensor noise.
+
+See docs/method/plant.md#disturbance and docs/method/plant.md#sensing.
 
 Every random quantity is drawn from a ``numpy.random.Generator`` passed in, and sampling is a
 pure function of what the object drew at construction: calling :meth:`Disturbance.sample` or

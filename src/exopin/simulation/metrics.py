@@ -1,4 +1,4 @@
-"""Per-joint measures of one run (METHOD.md §9), the keys of ``metrics.json``.
+"""Per-joint measures of one run (docs/method/metrics.md#measures), the keys of ``metrics.json``.
 
 Definitions (every value is a list with one entry per joint, except ``wall_time_s``). "Steady"
 means after the first gait cycle (t ≥ T), when the start-up transient from θ(0) ≠ θ_d(0) is over.

@@ -32,6 +32,7 @@ from typing import Any
 
 from exopin.errors import ConfigError
 from exopin.simulation.resources import cap_workers, check_workers
+from exopin.studies.extra import import_studies_module
 
 #: How often a worker checks that its parent is alive [s] (where prctl is not available).
 WATCHDOG_S = 0.5
@@ -172,12 +173,8 @@ class DaskBackend(Backend):
     name = "dask"
 
     def __init__(self, address: str, workers: int | None = None):
-        try:
-            from distributed import Client, LocalCluster
-        except ImportError as exc:  # pragma: no cover - a declared dependency
-            raise ConfigError(
-                "--scheduler needs dask.distributed: pip install 'dask[distributed]'"
-            ) from exc
+        distributed = import_studies_module("distributed", "a Dask cluster (--scheduler)")
+        Client, LocalCluster = distributed.Client, distributed.LocalCluster
         self._cluster = None
         if address == "local":
             self._cluster = LocalCluster(

@@ -12,13 +12,14 @@ A comparison of every controller on a robot passes when, on every joint of every
 The robot family (``tests/data/family/family.toml`` in the repository) lists robots of other
 sizes, joint counts and naming conventions than the leg the gains were tuned on; each runs from
 its URDF alone, or with a configuration where a URDF cannot say enough. ``tests/test_family.py``
-checks every member and ``scripts/robot_family.py`` writes their table.
+checks every member and ``exopin family`` (``scripts/robot_family.py``) writes their table
+(:func:`family_markdown`).
 """
 
 from __future__ import annotations
 
 import tomllib
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -31,7 +32,9 @@ __all__ = [
     "MAX_VARIATION_RATIO",
     "Member",
     "acceptance_failures",
+    "family_markdown",
     "family_rows",
+    "family_verdict",
     "load_family",
 ]
 
@@ -142,3 +145,49 @@ def family_rows(member: Member, results: Mapping[str, Any]) -> list[str]:
             f"{100 * max(m['saturation_fraction']):.1f} | {variation:.0f} | {stop} |"
         )
     return rows
+
+
+def family_verdict(verdicts: Mapping[str, Mapping[str, Any]]) -> str:
+    """The acceptance line of the family: ``every member passes.`` or each member's failures.
+
+    Args:
+        verdicts: ``{member: {"about": ..., "failures": [...]}}``.
+    """
+    failed = {k: v["failures"] for k, v in verdicts.items() if v["failures"]}
+    if not failed:
+        return "every member passes."
+    return "; ".join(f"{k}: {', '.join(f)}" for k, f in failed.items())
+
+
+def family_markdown(
+    members: Sequence[Member],
+    rows: Sequence[str],
+    verdicts: Mapping[str, Mapping[str, Any]],
+    duration: float,
+) -> str:
+    """The family's table (``family.md``): the members, every run's row, the acceptance verdict.
+
+    Args:
+        members: the family (:func:`load_family`).
+        rows: :func:`family_rows` of every member.
+        verdicts: ``{member: {"about": ..., "failures": acceptance_failures(...)}}``.
+        duration: the simulated time of each run [s].
+    """
+    lines = [
+        "# The robot family",
+        "",
+        f"Written by `python scripts/robot_family.py` ({duration:g} s runs, seed 1, shipped "
+        "gains). Worst over the joints of each run.",
+        "",
+        "| member | about |",
+        "|---|---|",
+        *(f"| {m.name} | {m.about} |" for m in members),
+        "",
+        "| member | controller | steady RMS error [deg] | saturated [% of ticks] | "
+        "TV(τ)/s ÷ RMS(τ) [1/s] | safety stop |",
+        "|---|---|---:|---:|---:|---|",
+        *rows,
+        "",
+        "Acceptance (exopin.studies.family): " + family_verdict(verdicts),
+    ]  # fmt: skip
+    return "\n".join(lines) + "\n"

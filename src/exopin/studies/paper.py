@@ -56,6 +56,22 @@ GALLERY_FILES = (
 )
 
 
+def check_duration(config: Mapping[str, Any]) -> None:
+    """Refuse runs not longer than one gait cycle (the paper's metrics start after the first).
+
+    Raises:
+        ConfigError: ``scenario.duration`` <= ``scenario.period``.
+    """
+    sc = config["scenario"]
+    duration, period = float(sc["duration"]), float(sc.get("period", 1.1))
+    if not duration > period:  # Table 2 and the verdicts are "after the first cycle": empty
+        raise ConfigError(
+            f"scenario.duration = {duration:g} s is not longer than one gait cycle "
+            f"(T = {period:g} s): the paper's metrics (Table 2, the verdicts) are taken after "
+            f"the first cycle and would be empty; give --duration of at least {2 * period:g} s"
+        )
+
+
 def reproduce(
     config: Mapping[str, Any],
     out_dir: str | Path,
@@ -83,14 +99,7 @@ def reproduce(
         ConfigError: the runs are not longer than one gait cycle (nothing is run or written).
     """
     out = Path(out_dir)
-    sc = config["scenario"]
-    duration, period = float(sc["duration"]), float(sc.get("period", 1.1))
-    if not duration > period:  # Table 2 and the verdicts are "after the first cycle": empty
-        raise ConfigError(
-            f"scenario.duration = {duration:g} s is not longer than one gait cycle "
-            f"(T = {period:g} s): the paper's metrics (Table 2, the verdicts) are taken after "
-            f"the first cycle and would be empty; give --duration of at least {2 * period:g} s"
-        )
+    check_duration(config)
     sections = []
     judged: dict[str, list] = {}
     configs = {}

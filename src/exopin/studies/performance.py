@@ -11,7 +11,12 @@ reported, never asserted in a test.
 
 from __future__ import annotations
 
+import os
+import platform
 import statistics
+import subprocess
+import sys
+import tempfile
 import time
 from collections.abc import Callable, Mapping
 from typing import Any
@@ -32,6 +37,15 @@ from exopin.scenario import (
     uses_impedance,
 )
 from exopin.simulation.loop import World, run
+
+#: The targets of the performance issue: a ratio to the bare loop, or seconds.
+TARGETS = {
+    "batch64": 0.25,  # per world and simulated second, B = 64, against the bare loop
+    "single": 2.0,  # the single run (B = 1) against the bare loop
+    "study_s": 180.0,  # 100 samples × 7 controllers × 2 gaits × 10 s on 2 workers
+    "paper_s": 10.0,  # the paper reproduction
+    "tuning_s": 60.0,  # a 512-simulation tuning of one controller
+}
 
 
 def median_time(fn: Callable[[], Any], repeats: int = 5) -> float:
@@ -309,7 +323,7 @@ def _verdict(value: float | None, bound: float) -> str:
 def performance_markdown(
     result: Mapping[str, Any], targets: Mapping[str, float], command: str
 ) -> str:
-    """The README's performance table from one run of ``scripts/benchmark.py`` (its JSON)."""
+    """The README's performance table from one run of ``exopin benchmark`` (its JSON)."""
     batch = result["batch"]
     ratio = batch["per_world_ratio"]
     study = result.get("study", {})
@@ -386,3 +400,113 @@ def performance_markdown(
 def default_config() -> dict:
     """The shipped scenario."""
     return load_config()
+
+
+def machine() -> dict[str, Any]:
+    """The machine a benchmark runs on: Python, CPUs, processor, the load average now."""
+    return {
+        "python": platform.python_version(),
+        "cpus": os.cpu_count(),
+        "processor": platform.processor() or platform.machine(),
+        "load_average_at_start": list(os.getloadavg()),
+    }
+
+
+def paper_reproduction_time() -> float:
+    """Wall seconds of ``exopin reproduce`` (all seven controllers on both gaits, figures).
+
+    Runs it as a separate process (``python -m exopin reproduce``) into a temporary folder.
+
+    Raises:
+        ExopinError: the reproduction failed (its last error line is quoted).
+    """
+    from exopin.errors import ExopinError
+
+    with tempfile.TemporaryDirectory() as tmp:
+        start = time.perf_counter()
+        done = subprocess.run(
+            [sys.executable, "-m", "exopin", "reproduce", "--out", tmp],
+            capture_output=True,
+            text=True,
+        )
+        wall = time.perf_counter() - start
+    if done.returncode != 0:
+        last = (done.stderr.strip().splitlines() or ["(no message)"])[-1]
+        raise ExopinError(f"the timed paper reproduction failed: {last}")
+    return wall
+
+
+def run_benchmark(
+    config: dict,
+    duration: float = 5.0,
+    batch_duration: float = 2.0,
+    study_samples: int = 100,
+    quick: bool = False,
+    paper: bool = True,
+    emit: Callable[[str], None] = print,
+) -> dict[str, Any]:
+    """Every measurement of ``exopin benchmark``, printed as it is made; the figures.
+
+    Args:
+        config: the scenario (:func:`default_config`).
+        duration: simulated seconds per loop timing.
+        batch_duration: simulated seconds of each batch timing.
+        study_samples: samples of the timed robustness study.
+        quick: skip the study, the tuning, the design and the reproduction.
+        paper: time the paper reproduction (unless ``quick``).
+        emit: where the lines go.
+
+    Returns:
+        ``{"machine", "targets", "step_us", "loop_s_per_simulated_s", "batch", "aba_us"}`` and,
+        unless ``quick``, ``"study"``, ``"study_samples"``, ``"tuning"``, ``"impedance_design"``,
+        ``"paper_reproduction_s"``.
+    """
+    result: dict[str, Any] = {"machine": machine(), "targets": TARGETS}
+    steps = step_costs(config)
+    result["step_us"] = steps
+    emit("cost of one step [µs], median of 5 batches of 5000 calls")
+    for name, value in steps.items():
+        emit(f"  {name:<34s} {value:8.1f}")
+    loops = loop_costs(config, duration)
+    result["loop_s_per_simulated_s"] = loops
+    emit(f"\nclosed loop, one run, wall s per simulated s (median of 3 runs of {duration:g} s)")
+    for name, value in loops.items():
+        emit(f"  {name:<10s} {value:8.4f}   {value / loops['bare']:5.2f}× bare")
+    batches = batch_costs(config, duration=batch_duration)
+    result["batch"] = batches
+    emit(f"\nbatched closed loop, IMP-ASMC, {batch_duration:g} s runs on sampled worlds")
+    emit(f"  bare loop {batches['bare']:.4f} s per simulated s; single run "
+         f"{batches['single_ratio']:.2f}× bare")  # fmt: skip
+    for size, value in batches["per_world"].items():
+        ratio = batches["per_world_ratio"][size]
+        emit(f"  B = {size:<4d} {value:8.5f} s per world and simulated s   {ratio:5.3f}× bare")
+    emit(f"  memory per run of a batch: {batches['bytes_per_run_and_simulated_s'] / 1e6:.2f} MB "
+         "per simulated second")  # fmt: skip
+    plant = plant_call_costs(config)
+    result["aba_us"] = plant
+    emit("\none ABA of 64 different sampled plants [µs per plant]")
+    for name, value in plant.items():
+        emit(f"  {name:<44s} {value:6.2f}")
+    if not quick:
+        study = study_throughput(config, samples=study_samples)
+        result["study"] = study
+        result["study_samples"] = study_samples
+        emit(f"\nrobustness study, {study_samples} samples × 7 controllers × 2 gaits × 10 s")
+        for workers, value in study.items():
+            emit(f"  {workers} worker(s): {value['wall_s']:.1f} s, "
+                 f"{value['throughput']:.1f} simulated s per wall s")  # fmt: skip
+        tuning = tuning_wall_time(config)
+        result["tuning"] = tuning
+        emit(f"\ntuning of {tuning['controller']} ({tuning['simulations']} training "
+             f"simulations, 2 workers): {tuning['wall_s']:.1f} s")  # fmt: skip
+        from exopin.impedance.timing import benchmark_design, format_benchmark
+
+        rows = benchmark_design()
+        result["impedance_design"] = rows
+        emit("\nimpedance design, 3×3 default targets [s]\n" + format_benchmark(rows))
+        if paper:
+            result["paper_reproduction_s"] = paper_reproduction_time()
+            emit(f"\npaper reproduction (7 controllers × 2 trajectories × 10 s, figures): "
+                 f"{result['paper_reproduction_s']:.1f} s")  # fmt: skip
+    result["machine"]["load_average_at_end"] = list(os.getloadavg())
+    return result

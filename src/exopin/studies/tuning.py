@@ -1,7 +1,8 @@
 """Fair automatic tuning of the inner-loop gains: one optimiser, one budget, one objective for all.
 
-The paper's baselines were "tuned to optimize their performance" by hand (METHOD.md §9 asks for
-one procedure and one budget). Here every inner controller gets exactly the same treatment:
+The paper's baselines were "tuned to optimize their performance" by hand; a fair comparison
+needs one procedure and one budget (docs/method/metrics.md#fair-comparison). Here every inner
+controller gets exactly the same treatment:
 
 - **What is tuned**: 2–4 scalar multipliers per controller, each scaling one group of gains of
   the common ω_c = 25 rad/s rule evaluated with each joint's own scales (:data:`RULE_GAINS`,
@@ -41,6 +42,7 @@ from exopin.io.config import require
 from exopin.scenario.gains import ABSOLUTE_KEYS
 from exopin.simulation.resources import DEFAULT_BATCH, check_batch
 from exopin.studies.executor import Backend, InlineBackend
+from exopin.studies.extra import import_studies_module
 from exopin.studies.montecarlo import impedance_tables, run_specs, validate
 from exopin.studies.objective import Objective
 from exopin.studies.runs import RunResult, balanced_batch, batches, evaluate_batch
@@ -222,7 +224,7 @@ def tune_controller(
         backend: where the simulations run (default: this process).
         progress: called with (name, trials done, best cost so far) after every trial.
     """
-    import optuna
+    optuna = import_studies_module("optuna", "tuning the inner controllers (exopin tune)")
 
     if name not in SEARCH_SPACES:
         raise ConfigError(f"unknown inner controller {name!r}; choose from asmc, smc, ctc, astsm")
