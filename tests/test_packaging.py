@@ -136,7 +136,7 @@ def test_core_dependencies_leave_studies_to_their_extra():
     extras = project["optional-dependencies"]
     assert {_name(r) for r in extras["studies"]} == {"optuna", "dask"}
     assert any("distributed" in r for r in extras["studies"])
-    assert {_name(r) for r in extras["docs"]} == {"mkdocs", "mkdocstrings"}
+    assert {_name(r) for r in extras["docs"]} == {"mkdocs", "mkdocstrings", "mkdocstrings-python"}
     assert {_name(r) for r in extras["notebooks"]} == {"nbclient", "nbformat", "ipykernel"}
     test = " ".join(extras["test"])
     for needed in ("studies", "docs", "notebooks", "pytest", "hypothesis", "build", "setuptools"):
