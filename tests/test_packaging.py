@@ -439,3 +439,16 @@ def test_the_changelog_table_of_moved_modules_points_at_modules_that_exist():
         parent = old.rsplit(".", 1)[0]
         if importlib.util.find_spec(parent) is not None:
             assert importlib.util.find_spec(old) is None, f"{old} still exists: it did not move"
+
+
+def test_exopin_tune_without_optuna_is_one_line_before_any_progress(tmp_path, monkeypatch, capsys):
+    from exopin.cli.common import execute
+    from exopin.cli.main import main
+
+    monkeypatch.setitem(sys.modules, "optuna", None)
+    monkeypatch.chdir(tmp_path)
+    status = execute(main, ["tune", "--controller", "ctc", "--trials", "2", "--out", "t.toml"])
+    out, err = capsys.readouterr()
+    assert status == 2 and out == ""
+    assert err.count("\n") == 1 and err.startswith("error: ") and EXTRA_HINT in err  # no bar
+    assert list(tmp_path.iterdir()) == []

@@ -147,6 +147,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     config = load_config_or_print(args, {"scenario.uncertainty": args.uncertainty})
     if config is None:  # --print-config: printed, no work
         return 0
+    from exopin.studies.extra import import_studies_module
+
+    # Without the studies extra, say so now: not after the progress bar has been drawn.
+    import_studies_module("optuna", "tuning the inner controllers (exopin tune)")
     from exopin.studies.tuning import TuningSettings
 
     settings = TuningSettings(
