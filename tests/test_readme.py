@@ -922,3 +922,13 @@ def test_a_typed_timing_in_the_prose_is_found():
                          table, set(), []) == []  # fmt: skip
     prose = "viz/t.md: −0.65 [−0.90, +0.41], 20 % of 3.8·10⁻⁵, but not 1.5·10⁻¹⁶\n"
     assert typed_numbers(prose, table, {0.2, 0.0}, []) == ["README.md:1: 1.5·10⁻¹⁶"]
+
+
+def test_provenance_records_the_installed_command_as_exopin_verb():
+    assert readme.provenance(["/venv/bin/exopin", "design", "--gallery", "viz"])["command"] == (
+        "exopin design --gallery viz"
+    )
+    script = str(ROOT / "scripts" / "design_impedance.py")
+    assert readme.provenance([script, "--gallery", "viz"])["command"] == (
+        "python scripts/design_impedance.py --gallery viz"
+    )

@@ -148,6 +148,12 @@ def test_summary_of_a_certified_profile(base):
     )
     assert lines[5] == "  λ_min: M_d 0.5, C_d 20, K_d 200"
     assert re.fullmatch(r"  Floquet spectral radius 0\.\d{6} \(stable\)", lines[6])
+    # a constant profile: its Bernstein bounds are the margins themselves, proven at once
+    assert lines[7] == (
+        "  for every instant (bernstein-subdivision, 1 part(s) per knot span): (32') ≥ 17.5, "
+        f"(33') ≥ 2000, (μ) ≥ {base.margin_mu:.4g}: PROVEN"
+    )
+    assert base.everywhere.margin_mu == base.margin_mu  # exactly: nothing lost to rounding
 
 
 def test_summary_of_a_failing_profile(base):
@@ -157,6 +163,7 @@ def test_summary_of_a_failing_profile(base):
     assert lines[4].startswith("  paper (32) margin 17.5 at φ = ")
     assert lines[4].endswith("  (paper conditions fail)")
     assert lines[6] == "  Floquet spectral radius 1.500000 (UNSTABLE)"
+    assert lines[7].endswith(": NOT PROVEN")  # (32') cannot reach a margin of 100 anywhere
 
 
 # --- documented defaults ---------------------------------------------------------------------

@@ -16,9 +16,15 @@ matrix Φ(T) (the state-transition matrix over one period) has modulus < 1. Φ(T
 fixed-step RK4 on the certification grid, or by :func:`scipy.integrate.solve_ivp` for
 cross-checks (:mod:`.floquet`).
 
-"Certified" means the corrected conditions hold with their margins on the dense grid, the
-profiles are positive definite there, and the Floquet radius is below 1
-(docs/method/certificate.md#certified).
+*For every instant* (:mod:`.everywhere`). The piecewise-cubic conditions are bounded on every
+knot span by their Bernstein coefficients (the convex-hull property), spans subdivided until the
+bounds meet the margins: a proof that the conditions hold at every t ∈ [0, T], which the dense
+grid only samples.
+
+"Certified" means the corrected conditions are proven with their margins for every instant and
+hold on the dense grid, the profiles are positive definite there, and the Floquet radius is below
+1 (docs/method/certificate.md#certified). The dense grid and the Floquet test stay as independent
+confirmations; the three are reported side by side.
 """
 
 from __future__ import annotations
@@ -36,6 +42,7 @@ from exopin.impedance.conditions import (
     coefficient_matrices,
     condition_margins,
 )
+from exopin.impedance.everywhere import METHOD, Everywhere, prove_everywhere
 from exopin.impedance.floquet import floquet_radius
 from exopin.impedance.profiles import ImpedanceProfile, ImpedanceSamples
 
@@ -60,6 +67,7 @@ class Certificate:
         min_eig: smallest eigenvalue of M_d, C_d, K_d over the cycle.
         min_eig_phase: phases where they occur.
         floquet_radius: spectral radius of the monodromy matrix.
+        everywhere: bounds of the corrected margins valid at every instant (:mod:`.everywhere`).
     """
 
     period: float
@@ -80,6 +88,15 @@ class Certificate:
     min_eig: dict[str, float]
     min_eig_phase: dict[str, float]
     floquet_radius: float
+    everywhere: Everywhere
+
+    #: The short name of the method that proves the conditions for every instant.
+    method = METHOD
+
+    @property
+    def certified_for_all_t(self) -> bool:
+        """The corrected conditions are proven with their margins at every instant of the period."""
+        return self.everywhere.proven
 
     @property
     def lmi_ok(self) -> bool:
@@ -104,8 +121,13 @@ class Certificate:
 
     @property
     def certified(self) -> bool:
-        """Corrected conditions with margins, positive-definite profiles and Floquet radius < 1."""
-        return self.lmi_ok and self.floquet_ok and min(self.min_eig.values()) > 0.0
+        """Proven for all t, met on the dense grid, positive definite, Floquet radius < 1."""
+        return (
+            self.certified_for_all_t
+            and self.lmi_ok
+            and self.floquet_ok
+            and min(self.min_eig.values()) > 0.0
+        )
 
     def failures(self) -> list[str]:
         """What fails, one sentence each (empty when certified)."""
@@ -127,6 +149,14 @@ class Certificate:
                 out.append(
                     f"{name} is not positive definite at phase {self.min_eig_phase[name]:.3f}"
                 )
+        if self.lmi_ok and not self.certified_for_all_t:
+            e = self.everywhere
+            out.append(
+                "the corrected conditions are not proven between the grid points: the bounds for "
+                f"every instant ((32') {e.margin_32:.4g}, (33') {e.margin_33:.4g}, (μ) "
+                f"{e.margin_mu:.4g}, {e.subdivisions} parts per knot span) miss the margins "
+                f"({r.eps_32:g}, {r.eps_33:g}, {r.mu_min:g})"
+            )
         if not self.floquet_ok:
             out.append(
                 f"Floquet radius {self.floquet_radius:.6f} ≥ 1 at T = {self.period:.4g} s: "
@@ -152,6 +182,10 @@ class Certificate:
             "  λ_min: " + ", ".join(f"{k} {v:.4g}" for k, v in self.min_eig.items()),
             f"  Floquet spectral radius {self.floquet_radius:.6f}"
             + (" (stable)" if self.floquet_ok else " (UNSTABLE)"),
+            f"  for every instant ({self.method}, {self.everywhere.subdivisions} part(s) per knot "
+            f"span): (32') ≥ {self.everywhere.margin_32:.4g}, (33') ≥ "
+            f"{self.everywhere.margin_33:.4g}, (μ) ≥ {self.everywhere.margin_mu:.4g}: "
+            + ("PROVEN" if self.certified_for_all_t else "NOT PROVEN"),
         ]
         return "\n".join(lines)
 
@@ -212,9 +246,11 @@ def certify(
     q33, r33 = _worst(paper["33"], phase)
     if floquet is None:
         floquet = floquet_radius(profile, period, floquet_steps or len(phase))
+    everywhere = prove_everywhere(profile, period, alpha, margins)
     return Certificate(
         float(period), float(alpha), conditions, len(phase), margins,
         m32, p32, m33, p33, mmu, pmu, q32, r32, q33, r33, min_eig, min_phase, float(floquet),
+        everywhere,
     )  # fmt: skip
 
 

@@ -24,7 +24,13 @@ key                                    content
 ``paper_margin_33``
 ``eps_32``, ``eps_33``, ``mu_min``     the margins required
 ``floquet_radius``                     spectral radius of the monodromy matrix (< 1: stable)
-``certified``                          bool: corrected margins met and Floquet radius < 1
+``certified``                          bool: corrected margins proven for all t and met on the
+                                       dense grid, Floquet radius < 1
+``certified_for_all_t``                bool: the corrected margins proven at every instant
+``certificate_method``                 how they are proven: ``"bernstein-subdivision"``
+``everywhere_margin_32``, ``_33``,     the bounds for every instant (docs/method/certificate.md)
+``everywhere_margin_mu``
+``everywhere_subdivisions``            parts per knot span the bounds needed
 ``joint_names``                        (n,) joint names, the order of the rows
 ``basis``                              ``"uniform-periodic-cubic-bspline"``
 ``coef_Md``, ``coef_Cd``, ``coef_Kd``  (m, n, n) spline coefficients X_j:
@@ -192,6 +198,12 @@ class ImpedanceDesign:
             "mu_min": np.array(self.margins.mu_min),
             "floquet_radius": np.array(c.floquet_radius),
             "certified": np.array(c.certified),
+            "certified_for_all_t": np.array(c.certified_for_all_t),
+            "certificate_method": np.array(c.method),
+            "everywhere_margin_32": np.array(c.everywhere.margin_32),
+            "everywhere_margin_33": np.array(c.everywhere.margin_33),
+            "everywhere_margin_mu": np.array(c.everywhere.margin_mu),
+            "everywhere_subdivisions": np.array(c.everywhere.subdivisions),
             "joint_names": np.array(self.joint_names),
             "basis": np.array(BASIS_NAME),
             "grid": np.array(self.grid),
@@ -259,7 +271,7 @@ class ImpedanceDesign:
         except (ExopinError, ValueError, TypeError, IndexError, KeyError, ArithmeticError) as exc:
             raise ImpedanceError(
                 f"impedance file {str(path)!r} is damaged ({_brief(exc)}); design it again with "
-                "scripts/design_impedance.py"
+                "exopin design"
             ) from exc
 
     @classmethod
@@ -271,7 +283,7 @@ class ImpedanceDesign:
             raise ImpedanceError(
                 f"{where} is not an {FORMAT} impedance file (missing: "
                 f"{', '.join(missing) or 'none'}; format {arrays.get('format')!s}); write it with "
-                "scripts/design_impedance.py"
+                "exopin design"
             )
         for key in _SCALARS:
             value = arrays[key]
@@ -291,7 +303,7 @@ class ImpedanceDesign:
             if bad:
                 raise ImpedanceError(
                     f"impedance file {where} is damaged: {key} holds {bad} NaN or infinite "
-                    "value(s); design it again with scripts/design_impedance.py"
+                    "value(s); design it again with exopin design"
                 )
         for key in ("grid", "dense_factor"):
             if float(arrays[key]) != int(arrays[key]) or int(arrays[key]) < 1:
@@ -336,7 +348,7 @@ class ImpedanceDesign:
         if CHECKSUM_KEY in arrays and str(arrays[CHECKSUM_KEY]) != payload_digest(arrays):
             raise ImpedanceError(
                 f"impedance file {where} is damaged: its {CHECKSUM_KEY} checksum does not match "
-                "its contents; design it again with scripts/design_impedance.py"
+                "its contents; design it again with exopin design"
             )
         margins = Margins(float(arrays["eps_32"]), float(arrays["eps_33"]), float(arrays["mu_min"]))
         alpha, conditions = float(arrays["alpha"]), str(arrays["conditions"])
@@ -371,7 +383,7 @@ def read_arrays(path: str | os.PathLike[str]) -> dict[str, np.ndarray]:
     """
     path = Path(path)
     where = repr(str(path))
-    advice = "design it again with scripts/design_impedance.py"
+    advice = "design it again with exopin design"
     try:
         with open(path, "rb") as handle:
             head = handle.read(4)
@@ -444,7 +456,7 @@ def load_design(
         raise UncertifiedImpedance(
             f"the impedance in {str(path)!r} was designed for joints "
             f"{', '.join(design.joint_names)}, not for this robot's {', '.join(joint_names)}: "
-            "design one for this robot (scripts/design_impedance.py --urdf ...)"
+            "design one for this robot (exopin design --urdf ...)"
         )
     if period is not None and float(period) != design.period:
         design = design.recertify(float(period))
@@ -453,7 +465,7 @@ def load_design(
             f"the impedance in {str(path)!r} is not certified at the gait period "
             f"T = {design.period:.4g} s: "
             + "; ".join(design.certificate.failures())
-            + ". Design it for this period (scripts/design_impedance.py --period "
+            + ". Design it for this period (exopin design --period "
             f"{design.period:g}) or run at the period it was designed for"
         )
     return design

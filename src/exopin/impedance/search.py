@@ -117,7 +117,8 @@ def design_impedance(
         solver: cvxpy SDP solver.
         structure: ``"auto"``, ``"diagonal"`` or ``"full"`` (see :mod:`.design`).
         n_scan: α values of the coarse scan.
-        max_retries: when the dense check misses a margin between grid points, re-solve at the
+        max_retries: when the dense check misses a margin between grid points, or the margins are
+            not proven for every instant (:mod:`.everywhere`), re-solve at the
             same α with the design factor doubled, at most this many times.
 
     Returns:
@@ -147,7 +148,7 @@ def design_impedance(
         solution.profile, period, solution.alpha, margins, conditions, grid, dense_factor
     )
     for _ in range(max_retries):
-        if cert.lmi_ok:
+        if cert.lmi_ok and cert.certified_for_all_t:  # met on the dense grid and proven between
             break
         problem.set_design_factor(2.0 * problem.design_factor)
         retry = solve_design(problem, solution.alpha)

@@ -189,7 +189,7 @@ def proposed_config(
     section["urdf"] = urdf
     section["joints"] = list(robot.joint_names)
     lines = [
-        f"# exopin configuration proposed by scripts/inspect_robot.py for {robot.source}",
+        f"# exopin configuration proposed by exopin inspect for {robot.source}",
         "",
         "[scenario]",
         f"trajectory = {_toml_value(config['scenario']['trajectory'])}   # the mapping below "
@@ -203,7 +203,7 @@ def proposed_config(
         if section.get(key):
             lines.append(f"{key} = {_toml_value(section[key])}")
     lines += ["", "[trajectory.mapping]", "# θ_joint = sign · column + offset_deg; sign from the "
-              "joint's geometry (scripts/inspect_robot.py)"]  # fmt: skip
+              "joint's geometry (exopin inspect)"]  # fmt: skip
     for rep in reports:
         m = rep.mapping
         entry = {"column": m.column, "sign": int(m.sign)}

@@ -428,7 +428,7 @@ def _refuse_whole_body(model: pin.Model, label: str, source: object, exempt: Seq
     if guess is not None:
         example = (
             f"for one leg, e.g. the line {guess.toml(name)} (the reference mapping and the signs "
-            "then come from the joints' geometry: see python scripts/inspect_robot.py)"
+            "then come from the joints' geometry: see exopin inspect)"
         )
     else:
         example = (

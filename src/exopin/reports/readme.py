@@ -454,7 +454,8 @@ def provenance(command: Sequence[str] | None = None) -> dict[str, Any]:
     """Where a result comes from: the commit and the hash of exopin's source it is produced with.
 
     Args:
-        command: the script's command line (``sys.argv``), recorded as ``python ARGV...``.
+        command: the command line (``sys.argv``), recorded as ``python ARGV...`` (a script) or
+            ``exopin VERB ...`` (the installed command).
 
     Returns:
         ``{"commit": git rev-parse HEAD or None, "uncommitted_changes": whether src/exopin
@@ -474,6 +475,9 @@ def provenance(command: Sequence[str] | None = None) -> dict[str, Any]:
     }
     if command is not None:
         argv = list(command)
+        if argv and Path(argv[0]).name in ("exopin", "__main__.py"):  # the installed command
+            out["command"] = shlex.join(["exopin", *argv[1:]])
+            return out
         if argv:
             script = Path(argv[0])
             try:

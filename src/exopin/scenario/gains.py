@@ -154,7 +154,7 @@ def _multiplier(name: str, key: str, value: Any, scales: JointScales) -> np.ndar
             f"{where} = {value!r} is a multiplier of the rule gain (1 = the rule, the shipped "
             f"values are 0.25..4) and must not exceed {MAX_MULTIPLIER:g}; a physical gain from "
             "a configuration of exopin 0.1 must be divided by the rule "
-            "(python scripts/inspect_robot.py prints each joint's rule gains)"
+            "(exopin inspect prints each joint's rule gains)"
         )
     return m if m.ndim else float(m)
 
