@@ -1,12 +1,9 @@
 #!/usr/bin/env python
-"""Search for impedance profiles that the paper's Theorem-2 conditions accept and the corrected
-ones reject, and test each by the exact Floquet criterion (see
-exopin.impedance.condition_experiment).
+"""Impedance profiles that the paper's Theorem-2 conditions accept and the corrected ones reject.
 
---gallery DIR also writes the README's table into DIR/impedance_experiment.md (atomically, its
-provenance recorded in DIR/provenance.json):
-
-    python scripts/impedance_experiment.py --seed 0 --samples 2000 --gallery viz
+The command ``exopin conditions`` from a source checkout (the same options and outputs).
+Help and examples: ``python scripts/impedance_experiment.py --help``, module
+:mod:`exopin.cli.cmd_conditions`.
 """
 
 from exopin.cli.cmd_conditions import main
