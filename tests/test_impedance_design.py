@@ -83,7 +83,13 @@ def test_problem_is_dpp_and_vectorised():
     assert {p.name() for p in small.problem.parameters()} >= {"alpha", "alpha2"}
     # one batched constraint per condition, whatever the grid
     assert len(small.problem.constraints) == len(large.problem.constraints) <= 15
-    assert small.constraints["32"][0].args[0].shape == (50, 3, 3)
+    # the conditions on the 4 Bernstein coefficients of each of the 10 knot spans (for every
+    # instant), or on the 50 grid phases when asked for the grid form
+    assert small.constraint_form == "bernstein"
+    assert small.constraints["32"][0].args[0].shape == (40, 3, 3)
+    on_grid = build_design_problem(targets, 1.1, grid=50, n_basis=10, structure="full",
+                                   constraints="grid")  # fmt: skip
+    assert on_grid.constraints["32"][0].args[0].shape == (50, 3, 3)
 
 
 def test_diagonal_restriction_gives_the_same_optimum_as_full_matrices():

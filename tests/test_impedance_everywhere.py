@@ -120,3 +120,30 @@ def test_the_default_design_is_proven_for_every_instant(tmp_path):
     assert bool(arrays["certified_for_all_t"]) and str(arrays["certificate_method"]) == (
         "bernstein-subdivision"
     )
+
+
+def test_the_design_imposes_the_conditions_on_every_spans_bernstein_coefficients():
+    # A sharp knee stiffening at α = 6 violates the conditions, so the design has to move until
+    # a condition binds. Imposed on the Bernstein rows, the binding condition's worst Bernstein
+    # coefficient sits at its design margin (so every instant meets it); imposed on the grid
+    # (the former form), only the grid phases do, and the bound for every instant is lower.
+    from test_impedance_design import sharp_knee
+
+    from exopin.impedance.design import build_design_problem
+    from exopin.impedance.solve import solve_design
+    from exopin.impedance.targets import ImpedanceTargets
+
+    targets = ImpedanceTargets.default(
+        ("hip_flexion", "knee_flexion"), schedule=sharp_knee((0.85, 0.95))
+    )
+    bounds = {}
+    for form in ("bernstein", "grid"):
+        problem = build_design_problem(
+            targets, PERIOD, grid=40, n_basis=10, structure="diagonal", constraints=form
+        )
+        solution = solve_design(problem, 6.0)
+        assert solution.feasible and solution.objective > 1e-6  # it had to move
+        e = prove_everywhere(solution.profile, PERIOD, 6.0, Margins(), max_subdivisions=1)
+        bounds[form] = min(e.margin_32 / 0.5, e.margin_33 / 5.0, e.margin_mu / 5.0)
+    assert bounds["bernstein"] >= 2.0 * (1 - 1e-6)  # the design factor 2 on the coefficients
+    assert bounds["grid"] < bounds["bernstein"] - 1e-3  # the grid form leaves the gaps open

@@ -29,8 +29,9 @@ from exopin.impedance.settings import DesignSettings, parse_impedance_table
 from exopin.impedance.targets import ImpedanceTargets, schedule_rules
 
 #: Bump when the default targets or the design method change, to invalidate caches.
-#: (2: cache entries carry a payload checksum; those of version 1 have none and are not read.)
-DEFAULT_VERSION = 2
+#: (2: cache entries carry a payload checksum; those of version 1 have none and are not read.
+#: 3: the conditions are imposed on every knot span's Bernstein coefficients, not on the grid.)
+DEFAULT_VERSION = 3
 
 
 def cache_dir() -> Path:

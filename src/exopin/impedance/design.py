@@ -44,6 +44,7 @@ import numpy as np
 
 from exopin.errors import ConfigError, ImpedanceError, SolverError
 from exopin.impedance.conditions import CONDITIONS, Margins, check_conditions
+from exopin.impedance.everywhere import bernstein_rows, span_nodes
 from exopin.impedance.profiles import (
     ImpedanceProfile,
     PeriodicMatrixProfile,
@@ -97,6 +98,8 @@ class DesignProblem:
         phase: the design grid φ_i = i/N.
         target_coefficients: least-squares spline fit of each target, (m, n, n).
         slacks: the slack variables of an elastic problem, by condition key.
+        constraint_form: ``"bernstein"`` (the conditions on every span's Bernstein coefficients:
+            for every instant) or ``"grid"`` (at the grid phases).
         build_s, compile_s: wall times [s].
     """
 
@@ -119,6 +122,7 @@ class DesignProblem:
     target_coefficients: dict[str, np.ndarray]
     lift: Lift = field(repr=False)
     slacks: dict[str, cp.Variable] = field(default_factory=dict)
+    constraint_form: str = "grid"
     build_s: float = 0.0
     compile_s: float | None = None
 
@@ -206,6 +210,7 @@ def build_design_problem(
     structure: str = "auto",
     solver: str = "CLARABEL",
     elastic: bool = False,
+    constraints: str = "bernstein",
 ) -> DesignProblem:
     """Build the design SDP for given targets and gait period (not solved, not compiled).
 
@@ -224,6 +229,10 @@ def build_design_problem(
             the total slack (normalised by the margins). Feasible whenever the bounds and the
             tolerance band leave room; the slacks say which condition binds where
             (:mod:`.diagnosis`).
+        constraints: where the conditions are imposed: ``"bernstein"`` (default) on the four
+            Bernstein coefficient matrices of every knot span, which makes them hold at every
+            instant (:mod:`.everywhere`); ``"grid"`` at the N grid phases only. An elastic
+            problem always uses the grid (its slacks say where a condition binds).
 
     Returns:
         The :class:`DesignProblem`.
@@ -245,15 +254,23 @@ def build_design_problem(
     alpha2 = cp.Parameter(nonneg=True, name="alpha2")
     margin_params = {k: cp.Parameter(nonneg=True, name=k) for k in ("eps_32", "eps_33", "mu_min")}
 
+    if constraints not in ("bernstein", "grid"):
+        raise ConfigError(f"constraints must be 'bernstein' or 'grid', got {constraints!r}")
+    if constraints == "bernstein" and not elastic:
+        rows = bernstein_rows(n_basis)  # the conditions' Bernstein coefficients, span by span
+        where = [rows @ bspline_basis(n_basis, span_nodes(n_basis), nu) / period**nu
+                 for nu in range(3)]  # fmt: skip
+    else:
+        constraints, where = "grid", basis
     values: dict[tuple[str, int], cp.Expression] = {}
 
     def value(profile: str, order: int) -> cp.Expression:
         key = (profile, order)
         if key not in values:
-            values[key] = lift.expr(basis[order], variables[profile + "_d"])
+            values[key] = lift.expr(where[order], variables[profile + "_d"])
         return values[key]
 
-    eye_grid = lift.identity(grid)
+    eye_grid = lift.identity(where[0].shape[0])
     slacks: dict[str, cp.Variable] = {}
 
     def slack(key: str, like: np.ndarray) -> cp.Expression | float:
@@ -320,6 +337,7 @@ def build_design_problem(
         target_coefficients=target_coef,
         lift=lift,
         slacks=slacks,
+        constraint_form=constraints,
     )
     design.set_design_factor(design_factor)
     design.build_s = time.perf_counter() - start

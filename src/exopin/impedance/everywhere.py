@@ -35,7 +35,15 @@ from exopin.errors import ConfigError
 from exopin.impedance.conditions import CONDITIONS, Margins, condition_matrices
 from exopin.impedance.profiles import ImpedanceProfile
 
-__all__ = ["METHOD", "Everywhere", "bernstein_coefficients", "prove_everywhere"]
+__all__ = [
+    "METHOD",
+    "TO_BERNSTEIN",
+    "Everywhere",
+    "bernstein_coefficients",
+    "bernstein_rows",
+    "prove_everywhere",
+    "span_nodes",
+]
 
 #: The short name of the method, recorded in designs (``certificate_method``).
 METHOD = "bernstein-subdivision"
@@ -55,6 +63,32 @@ def _to_bernstein(values: np.ndarray) -> np.ndarray:
     b1 = v0 + (18.0 * (v1 - v0) - 9.0 * (v2 - v0) + 2.0 * (v3 - v0)) / 6.0
     b2 = v3 + (18.0 * (v2 - v3) - 9.0 * (v1 - v3) + 2.0 * (v0 - v3)) / 6.0
     return np.stack([v0, b1, b2, v3], axis=-3)
+
+
+#: The map from a span's values at :data:`_NODES` to its Bernstein coefficients (the same as
+#: :func:`_to_bernstein`, as a matrix: B = TO_BERNSTEIN @ V).
+TO_BERNSTEIN = np.array(
+    [
+        [1.0, 0.0, 0.0, 0.0],
+        [-5.0 / 6.0, 3.0, -1.5, 1.0 / 3.0],
+        [1.0 / 3.0, -1.5, 3.0, -5.0 / 6.0],
+        [0.0, 0.0, 0.0, 1.0],
+    ]
+)
+
+
+def span_nodes(n_basis: int) -> np.ndarray:
+    """The four phases of :data:`_NODES` on each of the ``n_basis`` uniform knot spans, (4m,)."""
+    return (np.arange(n_basis)[:, None] + _NODES[None, :]).ravel() / n_basis
+
+
+def bernstein_rows(n_basis: int) -> np.ndarray:
+    """(4m, 4m): values at :func:`span_nodes` → each span's Bernstein coefficients, span-major.
+
+    Applied to the rows of a basis matrix it gives the design SDP its constraints for every
+    instant: a condition imposed on these rows holds on each span's coefficient matrices.
+    """
+    return np.kron(np.eye(n_basis), TO_BERNSTEIN)
 
 
 @dataclass(frozen=True)

@@ -101,6 +101,7 @@ def design_impedance(
     structure: str = "auto",
     n_scan: int = 7,
     max_retries: int = 2,
+    constraints: str = "bernstein",
 ) -> ImpedanceDesign:
     """Design the impedance closest to the targets that Theorem 2 certifies, and certify it.
 
@@ -120,6 +121,9 @@ def design_impedance(
         max_retries: when the dense check misses a margin between grid points, or the margins are
             not proven for every instant (:mod:`.everywhere`), re-solve at the
             same α with the design factor doubled, at most this many times.
+        constraints: ``"bernstein"`` (the conditions on every knot span's Bernstein
+            coefficients: for every instant) or ``"grid"`` (at the grid phases), see
+            :func:`~exopin.impedance.design.build_design_problem`.
 
     Returns:
         The :class:`ImpedanceDesign`, certified or not (check ``design.certified``).
@@ -131,7 +135,7 @@ def design_impedance(
     margins = Margins() if margins is None else margins
     problem = build_design_problem(
         targets, period, grid, conditions, margins, n_basis=n_basis,
-        design_factor=design_factor, structure=structure, solver=solver,
+        design_factor=design_factor, structure=structure, solver=solver, constraints=constraints,
     )  # fmt: skip
     problem.compile()
     if isinstance(alpha, str):

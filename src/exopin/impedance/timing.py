@@ -26,10 +26,14 @@ def benchmark_design(
     joint_names: Sequence[str] = DEFAULT_JOINTS,
     period: float = 1.1,
     auto: bool = True,
+    forms: Sequence[str] = ("bernstein", "grid"),
 ) -> list[dict]:
-    """Time the default-target design for each grid size and structure.
+    """Time the default-target design for each grid size, structure and constraint form.
 
-    Each row: ``grid``, ``structure``, ``build_s``, ``compile_s``, ``solve_s`` (one solve at the
+    ``forms``: where the conditions are imposed (``build_design_problem(constraints=...)``): on
+    every span's Bernstein coefficients (the default design) and, for comparison in the same run,
+    at the grid phases. Each row: ``grid``, ``structure``, ``constraints``, ``build_s``,
+    ``compile_s``, ``solve_s`` (one solve at the
     α of the auto design), ``certify_s``, ``fixed_total_s`` (build + compile + solve + certify
     at that fixed α), and, with ``auto``, ``auto_total_s`` and ``auto_solves`` (the whole
     ``--alpha auto`` design, certificate included) and ``alpha``.
@@ -37,48 +41,59 @@ def benchmark_design(
     targets = ImpedanceTargets.default(joint_names)
     rows = []
     for structure in structures:
-        for grid in grids:
-            row: dict = {"grid": grid, "structure": structure}
-            alpha = 8.0
-            if auto:
-                t0 = time.perf_counter()
-                design = design_impedance(targets, period, grid=grid, structure=structure)
-                row["auto_total_s"] = time.perf_counter() - t0
-                row["auto_solves"] = design.timings["n_solves"]
-                alpha = design.alpha
-            row["alpha"] = alpha
-            t0 = time.perf_counter()
-            problem = build_design_problem(targets, period, grid, structure=structure)
-            t1 = time.perf_counter()
-            problem.compile()
-            t2 = time.perf_counter()
-            solution = solve_design(problem, alpha)
-            t3 = time.perf_counter()
-            certify(solution.profile, period, alpha, grid=grid)
-            t4 = time.perf_counter()
-            row.update(
-                build_s=t1 - t0, compile_s=t2 - t1, solve_s=t3 - t2, solver_s=solution.solve_s,
-                certify_s=t4 - t3, fixed_total_s=t4 - t0,
-            )  # fmt: skip
-            rows.append(row)
+        for form in forms:
+            for grid in grids:
+                rows.append(_time_one(targets, period, grid, structure, form, auto))
     return rows
+
+
+def _time_one(targets, period: float, grid: int, structure: str, form: str, auto: bool) -> dict:
+    """One row of :func:`benchmark_design`."""
+    row: dict = {"grid": grid, "structure": structure, "constraints": form}
+    alpha = 8.0
+    if auto:
+        t0 = time.perf_counter()
+        design = design_impedance(targets, period, grid=grid, structure=structure, constraints=form)
+        row["auto_total_s"] = time.perf_counter() - t0
+        row["auto_solves"] = design.timings["n_solves"]
+        alpha = design.alpha
+    row["alpha"] = alpha
+    t0 = time.perf_counter()
+    problem = build_design_problem(targets, period, grid, structure=structure, constraints=form)
+    t1 = time.perf_counter()
+    problem.compile()
+    t2 = time.perf_counter()
+    solution = solve_design(problem, alpha)
+    t3 = time.perf_counter()
+    certify(solution.profile, period, alpha, grid=grid)
+    t4 = time.perf_counter()
+    row.update(
+        build_s=t1 - t0, compile_s=t2 - t1, solve_s=t3 - t2, solver_s=solution.solve_s,
+        certify_s=t4 - t3, fixed_total_s=t4 - t0,
+    )  # fmt: skip
+    return row
 
 
 def format_benchmark(rows: list[dict]) -> str:
     """The rows of :func:`benchmark_design` as a text table (times in seconds)."""
     head = (
-        f"{'structure':>9} {'grid':>5} {'build':>7} {'compile':>8} {'solve':>7} {'(solver)':>8} "
+        f"{'structure':>9} {'form':>9} {'grid':>5} {'build':>7} {'compile':>8} {'solve':>7} "
+        f"{'(solver)':>8} "
         f"{'certify':>8} {'fixed α':>8} {'auto α':>8} {'solves':>6}"
     )
     lines = [head]
     for r in rows:
         lines.append(
-            f"{r['structure']:>9} {r['grid']:>5} {r['build_s']:7.3f} {r['compile_s']:8.3f} "
+            f"{r['structure']:>9} {r.get('constraints', 'grid'):>9} {r['grid']:>5} "
+            f"{r['build_s']:7.3f} {r['compile_s']:8.3f} "
             f"{r['solve_s']:7.3f} {r['solver_s']:8.3f} {r['certify_s']:8.3f} "
             f"{r['fixed_total_s']:8.3f} {r.get('auto_total_s', float('nan')):8.3f} "
             f"{r.get('auto_solves', 0):>6}"
         )
     return "\n".join(lines)
+
+
+_FORM_LABEL = {"bernstein": "every span (all t)", "grid": "grid phases"}
 
 
 def benchmark_markdown(rows: list[dict]) -> str:
@@ -93,20 +108,21 @@ def benchmark_markdown(rows: list[dict]) -> str:
         f"{os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f} at the end; "
         '"auto α" includes the certificate): do not edit.',
         "",
-        "| structure | grid | build | compile | solve | certify | fixed α total | auto α total "
-        "(solves) |",
-        "|---|---:|---:|---:|---:|---:|---:|---:|",
+        "| structure | conditions on | grid | build | compile | solve | certify | fixed α total "
+        "| auto α total (solves) |",
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for r in rows:
         lines.append(
-            f"| {r['structure']} | {r['grid']} | {r['build_s']:.3f} | {r['compile_s']:.3f} | "
+            f"| {r['structure']} | {_FORM_LABEL[r.get('constraints', 'grid')]} | {r['grid']} | "
+            f"{r['build_s']:.3f} | {r['compile_s']:.3f} | "
             f"{r['solve_s']:.3f} | {r['certify_s']:.3f} | {r['fixed_total_s']:.3f} | "
             f"{r.get('auto_total_s', float('nan')):.3f} ({r.get('auto_solves', 0)}) |"
         )
     grid = TIME_TARGETS["grid"]
     verdicts = []
     for r in rows:
-        if r["grid"] != grid or "auto_total_s" not in r:
+        if r["grid"] != grid or "auto_total_s" not in r or r.get("constraints") == "grid":
             continue
         words = [
             f"{label} {r[key]:.2f} s: " + ("met" if r[key] < TIME_TARGETS[key] else "missed")
@@ -116,7 +132,8 @@ def benchmark_markdown(rows: list[dict]) -> str:
     if verdicts:
         lines += [
             "",
-            f"The {grid}-point targets (< {TIME_TARGETS['fixed_total_s']:g} s at a fixed α, "
+            f"The {grid}-point targets of the default design (conditions on every span; "
+            f"< {TIME_TARGETS['fixed_total_s']:g} s at a fixed α, "
             f"< {TIME_TARGETS['auto_total_s']:g} s with the α search): "
             + "; ".join(verdicts)
             + ".",
