@@ -37,7 +37,7 @@ def _profile(m: int = 40, seed: int = 0, n: int = 2) -> ImpedanceProfile:
     )
 
 
-def _brute_force(profile, points=2_000_000 // 10):
+def _brute_force(profile, points=200_000):
     phase = np.linspace(0.0, 1.0, points, endpoint=False)
     return condition_margins(profile.evaluate_phase(phase, PERIOD), ALPHA, "corrected"), phase
 
@@ -147,3 +147,25 @@ def test_the_design_imposes_the_conditions_on_every_spans_bernstein_coefficients
         bounds[form] = min(e.margin_32 / 0.5, e.margin_33 / 5.0, e.margin_mu / 5.0)
     assert bounds["bernstein"] >= 2.0 * (1 - 1e-6)  # the design factor 2 on the coefficients
     assert bounds["grid"] < bounds["bernstein"] - 1e-3  # the grid form leaves the gaps open
+
+
+@pytest.mark.parametrize("key", ["32", "33", "mu"])
+def test_the_sdps_condition_rows_are_the_certificates_bernstein_coefficients(key):
+    # What the design constrains must be what the certificate bounds: the SDP's rows at the
+    # solution equal bernstein_coefficients of the solved profile (time scaling, α terms and the
+    # change of basis included), to the solver's accuracy.
+    from exopin.impedance.design import build_design_problem
+    from exopin.impedance.solve import solve_design
+    from exopin.impedance.targets import ImpedanceTargets
+
+    targets = ImpedanceTargets.default(("hip_flexion", "knee_flexion"))
+    problem = build_design_problem(targets, PERIOD, grid=40, n_basis=10, structure="full")
+    solution = solve_design(problem, ALPHA)
+    assert solution.feasible
+    rows = problem.constraints[key][0].args[0].value  # −(G + εI) for ⪯, G − μI for ⪰
+    margin = problem.margin_parameters[{"32": "eps_32", "33": "eps_33", "mu": "mu_min"}[key]]
+    eye = np.eye(2)
+    g = -rows - margin.value * eye if key != "mu" else rows + margin.value * eye
+    _, coef = bernstein_coefficients(solution.profile, PERIOD, ALPHA, subdivisions=1)
+    expected = coef[key].reshape(-1, 2, 2)
+    np.testing.assert_allclose(g, expected, rtol=0, atol=1e-6 * np.abs(expected).max())
