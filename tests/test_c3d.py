@@ -211,3 +211,22 @@ def test_simulate_runs_on_a_trial_and_a_bad_file_is_one_error_line(tmp_path, mon
     out, err = capsys.readouterr()
     assert status == 2 and out == "" and not (tmp_path / "p").exists()
     assert err.count("\n") == 1 and err.startswith("error: ") and "bad.c3d" in err
+
+
+def test_a_failed_write_leaves_the_previous_trial_and_no_partial_file(tmp_path, monkeypatch):
+    import ezc3d
+
+    path = tmp_path / "trial.c3d"
+    _write(path)
+    before = path.read_bytes()
+
+    def half_written(self, name):
+        with open(name, "wb") as f:
+            f.write(b"partial")
+        raise OSError("disk full")
+
+    monkeypatch.setattr(ezc3d.c3d, "write", half_written)
+    with pytest.raises(OSError, match="disk full"):
+        _write(path, amplitudes=[a + 1.0 for a in AMPLITUDES])
+    assert path.read_bytes() == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["trial.c3d"]

@@ -233,3 +233,27 @@ def test_the_closed_loop_comparison_measures_what_a_run_of_its_own_gives(tmp_pat
     assert main(["design", "--compare", "--config", str(config), "--gallery", str(gallery)]) == 0
     text = (gallery / "impedance_compliance.md").read_text()
     assert "IMP-ASMC, compliant: ξ within 5°" in text and "ASMC (no impedance)" in text
+
+
+def test_a_study_over_two_gaits_designs_the_compliant_impedance_for_each_gait():
+    """Under the compliant objective the load is the gait's: one design per gait, as alone."""
+    import copy
+
+    from exopin.io.config import load_config
+    from exopin.scenario import build_robot
+    from exopin.scenario.impedance_table import build_impedance, impedance_table
+    from exopin.studies.montecarlo import impedance_tables
+
+    config = load_config(None, {"impedance.objective": "compliant"})
+    tables = impedance_tables(config, ("natural", "second"))
+    robot = build_robot(config)
+    for gait in ("natural", "second"):
+        alone = copy.deepcopy(config)
+        alone["scenario"]["trajectory"] = gait
+        period = float(config["scenario"]["period"])
+        own = impedance_table(build_impedance(alone, robot, period), period, 1e-3)
+        np.testing.assert_array_equal(tables[gait].Kd, own.Kd, err_msg=gait)
+    assert not np.array_equal(tables["natural"].Kd, tables["second"].Kd)
+    # the targets objective does not depend on the gait: one design for both
+    shared = impedance_tables(load_config(None, {}), ("natural", "second"))
+    assert shared["natural"] is shared["second"]

@@ -7,8 +7,9 @@ written as plainly as possible) timed in the same process (exopin.studies.perfor
 2. wall seconds per simulated second of each full closed loop (a single run), and their ratio to
    the bare loop;
 3. the batched closed loop: wall seconds per world and simulated second of batches of
-   B = 1, 8, 64, 256 IMP-ASMC runs on different sampled plants and patients, and the memory a
-   run of a batch holds; the cost of one ABA of B different plants (a loop of pinocchio.aba, and
+   B = 1, 8, 16, 32, 64, 256 IMP-ASMC runs on different sampled plants and patients, and the
+   memory a run of a batch holds; the cost of one ABA of B different plants (a loop of
+   pinocchio.aba, one call per stack of models as the batched plant makes it, and
    pinocchio.abaInParallel, which can only take one model for all);
 4. the throughput of the robustness study (simulated seconds per wall second) on 1 and 2
    workers, and the wall time of a 512-simulation tuning of one controller;

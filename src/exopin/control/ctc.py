@@ -30,6 +30,7 @@ from exopin.control.base import (
 )
 from exopin.errors import ConfigError
 from exopin.io.validation import joint_array
+from exopin.model.stack import stacks
 
 __all__ = ["CTC", "CTCGains"]
 
@@ -108,7 +109,9 @@ class CTC(Controller):
     def _build(self, model: pin.Model, batch: int | None, Kp: np.ndarray, Kv: np.ndarray):
         """Hold the model and gains, allocate the buffers: (n,) for one run, (B, n) for a batch."""
         self.model = model
-        self.data = model.createData()  # one for a batch: its rows are computed in turn
+        self.data = model.createData()
+        # a batch: one RNEA call per stack of copies of the nominal model (bit-identical per row)
+        self._stacks = [] if batch is None else stacks([model] * batch)
         self.n = n = model.nv
         self.batch = batch
         shape = (n,) if batch is None else (batch, n)
@@ -124,7 +127,7 @@ class CTC(Controller):
             raise ConfigError(f"control period dt must be positive, got {dt!r}")
 
     def step(self, m: Measurement) -> np.ndarray:
-        """Return τ = M̂(θ̈_r − K_v ė − K_p e) + Ĉθ̇ + Ĝ [N·m] (one RNEA call per run).
+        """Return τ = M̂(θ̈_r − K_v ė − K_p e) + Ĉθ̇ + Ĝ [N·m] (one RNEA call per run or stack).
 
         (n,) for one run (a new array), (B, n) for a batch (an internal buffer, overwritten
         next step).
@@ -138,7 +141,9 @@ class CTC(Controller):
         a -= tmp
         if self.batch is None:
             return pin.rnea(self.model, self.data, m.q, m.qd, a)
-        model, data, q, qd, tau = self.model, self.data, m.q, m.qd, self._tau
-        for b in range(self.batch):
-            tau[b] = pin.rnea(model, data, q[b], qd[b], a[b])
+        q, qd, tau, n = m.q, m.qd, self._tau, self.n
+        for rows, model, data in self._stacks:
+            tau[rows] = pin.rnea(
+                model, data, q[rows].ravel(), qd[rows].ravel(), a[rows].ravel()
+            ).reshape(-1, n)
         return tau

@@ -25,6 +25,7 @@ import numpy as np
 import pinocchio as pin
 
 from exopin.errors import ConfigError
+from exopin.model.stack import stacks
 
 
 class Plant:
@@ -124,9 +125,11 @@ class Plant:
 
         Every member must share the step, the substeps, the joint structure (nq, nv, the
         actuated joints) and whether it has springs or friction; the effort limits, springs and
-        friction are per run. Each RK4 stage calls ``pinocchio.aba`` once per run on that run's
-        own model (Pinocchio stays the plant); the rest of the step is element-wise on (B, nv)
-        arrays, so run b is bit-identical to the same plant alone.
+        friction are per run. Each RK4 stage makes one ``pinocchio.aba`` call on the stack of the
+        runs' own models (:func:`exopin.model.stack.stacked_model`: subtree b is run b's model,
+        so Pinocchio stays the plant and its result for run b is bit-identical to ABA on that
+        model alone); the rest of the step is element-wise on (B, nv) arrays, so run b is
+        bit-identical to the same plant alone.
 
         Raises:
             ConfigError: an empty list or members that differ in structure.
@@ -157,8 +160,8 @@ class Plant:
         out.__dict__.update(first.__dict__)
         out.batch = len(plants)
         out.models = [p.model for p in plants]
-        out.datas = [p.model.createData() for p in plants]
-        out._data0 = out.datas[0]
+        out._data0 = first.model.createData()
+        out._stacks = stacks(out.models) if out.batch > 1 else []  # one ABA call per stack
         out.effort_limit = np.stack([p.effort_limit for p in plants])
         out._neg_limit = -out.effort_limit
         if first._spring is not None:
@@ -181,22 +184,26 @@ class Plant:
         return pin.aba(self.model, self.data, q, v, tau)
 
     def _aba_batch(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
-        """θ̈ of every active run of a batch, one ABA call on each run's own model; 0 elsewhere.
+        """θ̈ of every active run of a batch, one ABA call per stack of runs; 0 elsewhere.
 
-        (Pinocchio's ``abaInParallel`` takes one model per thread, not per column, so it cannot
-        integrate B sampled plants; a loop of ``pinocchio.aba`` over the runs' own models can.)
+        A stack holds up to :data:`exopin.model.stack.STACK` runs' models as subtrees of one
+        model; one call on it costs about half of a loop of ``pinocchio.aba`` over the same runs
+        (``exopin benchmark`` measures both). Pinocchio's ``abaInParallel`` takes one model per
+        thread, not per column, so it cannot integrate B sampled plants.
         """
+        if self.batch == 1 and self._all_active:  # one call on the model itself: the single run
+            return pin.aba(self.model, self._data0, q[0], v[0], tau[0])[None]
+        if not self._all_active:  # a frozen (diverged) run gets a finite state, its θ̈ is 0
+            keep = self.active[:, None]
+            q, v, tau = np.where(keep, q, 0.0), np.where(keep, v, 0.0), np.where(keep, tau, 0.0)
+        out = np.empty(q.shape)
         aba = pin.aba
-        if self._all_active:
-            if self.batch == 1:  # one call, no list: the single run's path
-                return aba(self.model, self._data0, q[0], v[0], tau[0])[None]
-            return np.array(
-                [aba(*args) for args in zip(self.models, self.datas, q, v, tau, strict=True)]
-            )
-        out = np.zeros_like(q)
-        models, datas = self.models, self.datas
-        for b in np.flatnonzero(self.active).tolist():
-            out[b] = aba(models[b], datas[b], q[b], v[b], tau[b])
+        for rows, model, data in self._stacks:
+            out[rows] = aba(
+                model, data, q[rows].ravel(), v[rows].ravel(), tau[rows].ravel()
+            ).reshape(-1, q.shape[1])
+        if not self._all_active:
+            out[~self.active] = 0.0
         return out
 
     def deactivate(self, b: int) -> None:

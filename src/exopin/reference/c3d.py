@@ -26,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
+from exopin.cli.common import atomic_path
 from exopin.errors import MissingExtra, TrajectoryError
 from exopin.reference.recording import Event, Recording, degrees_factor
 
@@ -166,5 +167,6 @@ def write_c3d(
         c3d.add_parameter("EVENT", "GENERIC_FLAGS", [0 for _ in events])
         c3d.add_parameter("EVENT", "TIMES", times)
     c3d["header"]["points"]["first_frame"] = int(first_frame)
-    c3d.write(str(path))
+    with atomic_path(path) as tmp:  # a failed write leaves no half-written trial
+        c3d.write(str(tmp))
     return Path(path)

@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from exopin.cli.common import write_text_atomic
+from exopin.cli.common import atomic_path, write_text_atomic
 from exopin.errors import ExopinError
 from exopin.reference.lab import lab_average
 
@@ -98,7 +98,8 @@ def figures(out: Path, avg, logs: Path) -> None:
         ax.plot(normal.percent, normal.column(name), "k--", label="normative (Schwartz, Free)")
         ax.set(title=name, xlabel="gait cycle [%]", ylabel="[deg]")
     axes[0].legend(fontsize=8)
-    fig.savefig(out / "lab_gait_cycles.png", dpi=110)
+    with atomic_path(out / "lab_gait_cycles.png") as tmp:
+        fig.savefig(tmp, dpi=110)
     plt.close(fig)
     fig, axes = plt.subplots(2, 3, figsize=(12, 6), sharex=True, constrained_layout=True)
     for row, controller in enumerate(("imp-asmc", "asmc")):
@@ -113,7 +114,8 @@ def figures(out: Path, avg, logs: Path) -> None:
             ax.set(title=f"{controller}: {name}", ylabel="[deg]")
             ax.set_xlabel("t [s]")
     axes[0, 0].legend(fontsize=8)
-    fig.savefig(out / "lab_gait_assist.png", dpi=110)
+    with atomic_path(out / "lab_gait_assist.png") as tmp:
+        fig.savefig(tmp, dpi=110)
     plt.close(fig)
 
 

@@ -282,19 +282,29 @@ def impedance_tables(
     """The certified impedance on the control grid for each trajectory's gait period.
 
     Built once in the calling process and shipped with every run, so that every worker uses the
-    very same profile (never re-designed on a worker).
+    very same profile (never re-designed on a worker). Trajectories of one period share a design,
+    except under ``[impedance] objective = "compliant"`` (without a design file): its expected
+    load comes from the gait, so each trajectory gets the design for its own gait.
     """
+    from exopin.scenario.compliance import objective_of
+
     robot = build_robot(config)
+    per_gait = impedance_file is None and objective_of(config) == "compliant"
     out: dict[str, TabulatedImpedance] = {}
-    by_period: dict[float, TabulatedImpedance] = {}
+    designed: dict[tuple[float, str | None], TabulatedImpedance] = {}
     dt = float(config["scenario"]["control_dt"])
     for trajectory in trajectories:
         reference = build_reference(config, robot, trajectory)
         period = reference.period
-        if period not in by_period:
-            design = build_impedance(config, robot, period, impedance_file)
-            by_period[period] = impedance_table(design, period, dt)
-        out[trajectory] = by_period[period]
+        key = (period, trajectory if per_gait else None)
+        if key not in designed:
+            gait = config
+            if per_gait:
+                gait = copy.deepcopy(config)
+                gait["scenario"]["trajectory"] = trajectory
+            design = build_impedance(gait, robot, period, impedance_file)
+            designed[key] = impedance_table(design, period, dt)
+        out[trajectory] = designed[key]
     return out
 
 

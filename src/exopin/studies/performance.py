@@ -181,7 +181,7 @@ def sampled_worlds(config: dict, count: int, name: str = "imp-asmc") -> tuple[li
 
 def batch_costs(
     config: dict,
-    sizes: tuple[int, ...] = (1, 8, 64, 256),
+    sizes: tuple[int, ...] = (1, 8, 16, 32, 64, 256),
     duration: float = 2.0,
     name: str = "imp-asmc",
     repeats: int = 3,
@@ -234,12 +234,15 @@ def batch_costs(
 
 
 def plant_call_costs(config: dict, batch: int = 64, calls: int = 200) -> dict[str, float]:
-    """µs per ABA of B different sampled plants, two ways.
+    """µs per ABA of B different sampled plants, three ways.
 
-    A loop of ``pinocchio.aba`` over their models, against ``pinocchio.abaInParallel`` on a
-    ModelPool (one model for every column: what it can do; it takes one model per thread, not
-    one per column, so it cannot integrate B different plants).
+    A loop of ``pinocchio.aba`` over their models; one call per stack of up to
+    :data:`~exopin.model.stack.STACK` models (what the batched plant does); and
+    ``pinocchio.abaInParallel`` on a ModelPool (one model for every column: what it can do; it
+    takes one model per thread, not one per column, so it cannot integrate B different plants).
     """
+    from exopin.model.stack import stacks
+
     worlds, _ = sampled_worlds(config, batch, "ctc")
     models = [w.true_model for w in worlds]
     datas = [m.createData() for m in models]
@@ -251,6 +254,14 @@ def plant_call_costs(config: dict, batch: int = 64, calls: int = 200) -> dict[st
 
     out = {"loop_of_aba_us": 1e6 * median_time(lambda: [loop() for _ in range(calls)]) / calls}
     out["loop_of_aba_us"] /= batch
+    parts = stacks(models)
+
+    def stacked():
+        return [pin.aba(m, d, q[r].ravel(), v[r].ravel(), tau[r].ravel()) for r, m, d in parts]
+
+    out["stacked_aba_us"] = 1e6 * median_time(lambda: [stacked() for _ in range(calls)]) / calls
+    out["stacked_aba_us"] /= batch
+    out["stack_size"] = parts[0][1].nv // models[0].nv
     if hasattr(pin, "abaInParallel"):
         Q, V, T = (np.asfortranarray(a.T) for a in (q, v, tau))
         res = np.zeros_like(Q)
@@ -376,20 +387,34 @@ def performance_markdown(
             f"≤ {targets['paper_s']:g} s: {_verdict(paper, targets['paper_s'])} |"
         )
     aba = result["aba_us"]
-    floor = 4 * aba["loop_of_aba_us"] * 1e-6 / (batch["bare"] / 1000.0)
+    tick = batch["bare"] / 1000.0  # s per tick of the bare loop
+    floor = 4 * aba["stacked_aba_us"] * 1e-6 / tick
+    at64 = batch["per_world"].get(64, batch["per_world"].get("64"))
     lines += [
         "",
-        f"The plant alone sets a floor for a batch: four ABA calls per run and tick (RK4), "
-        f"{aba['loop_of_aba_us']:.2f} µs each from Python on each run's own model, are "
-        f"{4 * aba['loop_of_aba_us']:.1f} µs = {floor:.2f}× the bare loop's tick (which makes "
-        "the same four calls on one model plus its PD law), so a batched loop cannot reach "
-        "0.25× with one `pinocchio.aba` per run.",
+        "The plant sets a floor for a batch: four ABA calls per run and tick (RK4). The batched "
+        f"plant makes one call per stack of {aba['stack_size']} sampled models "
+        "(`exopin.model.stack`; each run bit-identical to its model alone), "
+        f"{aba['stacked_aba_us']:.2f} µs per run, against {aba['loop_of_aba_us']:.2f} µs for a "
+        "loop of `pinocchio.aba` over the runs' models. The four calls of a tick are "
+        f"{4 * aba['stacked_aba_us']:.1f} µs = {floor:.2f}× the bare loop's tick (which makes "
+        "the same four calls on one model plus its PD law).",
+    ]
+    if at64 is not None:
+        rest = at64 / 1000.0 - 4 * aba["stacked_aba_us"] * 1e-6
+        lines.append(
+            f"At B = 64 a world's tick costs {1e6 * at64 / 1000.0:.1f} µs: "
+            f"{4 * aba['stacked_aba_us']:.1f} µs of ABA and {1e6 * rest:.1f} µs "
+            f"({rest / tick:.2f}× the bare tick) for everything else (RK4 arithmetic, the "
+            "observer, the impedance loop, ASMC, the patient, the supervisor, logging), each a "
+            "numpy call on (64, 3) arrays."
+        )
+    lines += [
         "",
-        f"One ABA of 64 different sampled plants costs {aba['loop_of_aba_us']:.2f} µs per plant "
-        "as a loop of `pinocchio.aba` over their models; `pinocchio.abaInParallel` takes one "
-        "model per thread, not per column, so it cannot integrate different plants (on one "
-        f"model it costs {aba.get('abaInParallel_1_threads_one_model_us', float('nan')):.2f} µs "
-        "per column with one thread). A batch's run holds "
+        "`pinocchio.abaInParallel` takes one model per thread, not per column, so it cannot "
+        "integrate different plants (on one model it costs "
+        f"{aba.get('abaInParallel_1_threads_one_model_us', float('nan')):.2f} µs per column with "
+        "one thread). A batch's run holds "
         f"{batch['bytes_per_run_and_simulated_s'] / 1e6:.2f} MB per simulated second (its logs "
         "and stacked inputs; a study keeps only the metrics).",
         "",
