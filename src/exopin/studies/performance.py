@@ -402,6 +402,7 @@ def performance_markdown(
     ]
     if at64 is not None:
         rest = at64 / 1000.0 - 4 * aba["stacked_aba_us"] * 1e-6
+        lines.append("")
         lines.append(
             f"At B = 64 a world's tick costs {1e6 * at64 / 1000.0:.1f} µs: "
             f"{4 * aba['stacked_aba_us']:.1f} µs of ABA and {1e6 * rest:.1f} µs "
@@ -409,6 +410,21 @@ def performance_markdown(
             "observer, the impedance loop, ASMC, the patient, the supervisor, logging), each a "
             "numpy call on (64, 3) arrays."
         )
+    steps = result.get("step_us", {})
+    if {"imp-asmc", "asmc", "observer", "patient"} <= set(steps):
+        bare_us = 1e6 * tick
+        stages = bare_us + steps["imp-asmc"] + steps["observer"] + steps["patient"]
+        lines += [
+            "",
+            "The single run: timed alone (`step_us` of the JSON), the stages of one IMP-ASMC tick "
+            f"add up to {stages:.1f} µs = {stages / bare_us:.2f}× the bare tick before any of the "
+            "loop's own work (measurement, supervisor, actuator, logging): the bare loop's tick "
+            f"(the plant and a PD law) {bare_us:.1f} µs, the IMP-ASMC step "
+            f"{steps['imp-asmc']:.1f} µs (ASMC alone {steps['asmc']:.1f}), the observer "
+            f"{steps['observer']:.1f} µs and the patient {steps['patient']:.1f} µs. A bound of "
+            f"{targets['single']:g}× on the single run is then a bound on the cost of the "
+            "control law itself, which numpy's per-call cost on 3-vectors sets, not the loop.",
+        ]
     lines += [
         "",
         "`pinocchio.abaInParallel` takes one model per thread, not per column, so it cannot "
