@@ -567,9 +567,9 @@ def _inputs() -> dict[str, tuple[str, Any]]:
     from exopin.simulation.comparison import DEFAULT_COMPARISON_BATCH
 
     return {
-        "--batch`, default 64": (
+        "--batch`, default 32": (
             "exopin.simulation.resources.DEFAULT_BATCH",
-            resources.DEFAULT_BATCH == 64,
+            resources.DEFAULT_BATCH == 32,
         ),
         "`--batch 7`": (
             "exopin.simulation.comparison.DEFAULT_COMPARISON_BATCH",

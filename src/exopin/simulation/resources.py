@@ -76,12 +76,13 @@ BATCH_RUN_OVERHEAD_S = 0.03
 #: Work estimated longer than this gets a warning [s].
 LONG_WORK_S = 600.0
 #: Runs per batch of a study by default (``--batch``): chosen by measurement. ``python
-#: scripts/benchmark.py`` times B = 1 ... 256: the cost per run and tick still falls from 32 to
-#: 64 and little after; the 1,400-run robustness study on 2 workers took 74.6 s with batches of
-#: 32 and 69.4 s with 64 (``exopin.studies.performance.study_throughput``, 2026-12-15, 2 cores).
-#: A batch of 64 ten-second runs holds about 0.5 GB of logs while it runs (the benchmark gives
-#: the bytes per run).
-DEFAULT_BATCH = 64
+#: scripts/benchmark.py`` times B = 1 ... 256: the cost per run and tick falls steeply up to 32
+#: and little after (about 15 % from 32 to 64); the 1,400-run robustness study on 2 workers took
+#: 74.6 s with batches of 32 and 69.4 s with 64 (``exopin.studies.performance.study_throughput``,
+#: 2026-12-15, 2 cores). A batch holds every run's log while it runs (:meth:`RunSize.memory_bytes`,
+#: about 15 MiB per 10 s run), and 64 would halve the longest study that fits the default memory
+#: bound on 2 workers (to runs of about 20 s); 32 keeps it at about 40 s for 7 % more time.
+DEFAULT_BATCH = 32
 DEFAULT_MAX_MEMORY_GB = 4.0
 DEFAULT_MAX_HOURS = 24.0
 MEMORY_ENV = "EXOPIN_MAX_MEMORY_GB"
