@@ -134,3 +134,18 @@ def test_a_batch_of_ctc_over_several_stacks_equals_each_run_alone():
         for name in ("q", "qd", "q_ref", "qd_ref", "qdd_ref"):
             getattr(one, name)[:] = getattr(m, name)[b]
         np.testing.assert_array_equal(tau[b], ctrl.step(one), err_msg=f"run {b}")
+
+
+def test_a_stack_of_one_robot_is_that_robot():
+    """The last stack of a batch may hold one run (B = 17 with stacks of 16)."""
+    (model,) = _sampled(load_robot().model, 1, seed=5)
+    stack = stacked_model([model])
+    assert stack.nv == model.nv and list(stack.names)[1:] == [f"0/{n}" for n in model.names[1:]]
+    q, v, tau = np.full(3, 0.3), np.full(3, -0.5), np.full(3, 4.0)
+    np.testing.assert_array_equal(
+        pin.aba(stack, stack.createData(), q, v, tau), pin.aba(model, model.createData(), q, v, tau)
+    )
+    assert [(r.start, r.stop) for r, _, _ in stacks([model] * (STACK + 1))][-1] == (
+        STACK,
+        STACK + 1,
+    )
