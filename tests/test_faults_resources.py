@@ -162,10 +162,12 @@ def test_a_verdict_without_a_steady_window_is_na_not_nan():
 
 
 def _start_study(tmp_path):
+    """A study long enough to be killed mid-run: 16 single runs of 30 s, about 20 s on 2 workers
+    (4 batched runs of 3 s once finished before the signal came)."""
     process = subprocess.Popen(
-        [sys.executable, str(ROOT / "scripts" / "robustness.py"), "--samples", "4",
-         "--duration", "3", "--controller", "imp-asmc", "--workers", "2", "--no-plots",
-         "--trajectory", "natural", "--out", str(tmp_path / "study")],
+        [sys.executable, str(ROOT / "scripts" / "robustness.py"), "--samples", "16",
+         "--duration", "30", "--batch", "1", "--controller", "imp-asmc", "--workers", "2",
+         "--no-plots", "--trajectory", "natural", "--out", str(tmp_path / "study")],
         cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
     parent = psutil.Process(process.pid)
