@@ -93,13 +93,16 @@ def test_a_stack_refuses_robots_of_another_structure_or_gravity():
         stacked_model([])
 
 
-def test_a_plant_of_several_stacks_with_a_frozen_member_integrates_each_run_as_alone():
+@pytest.mark.parametrize("urdf", LEGS)
+def test_a_plant_of_several_stacks_with_a_frozen_member_integrates_each_run_as_alone(urdf):
+    # (on the ankle leg the neutral posture is no equilibrium: a frozen run's θ̈ is really zeroed)
     B = STACK + 3  # two stacks
-    models = _sampled(load_robot().model, B, seed=2)
-    plants = [Plant(m) for m in models]
+    models = _sampled(pin.buildModelFromUrdf(str(urdf_dir() / urdf)), B, seed=2)
+    plants = [Plant(m, effort_limit=np.inf) for m in models]  # (the ankle has no drive)
+    nv = models[0].nv
     rng = np.random.default_rng(3)
-    q0, v0 = rng.normal(size=(B, 3)) * 0.3, rng.normal(size=(B, 3))
-    taus = rng.normal(size=(30, B, 3)) * 20.0
+    q0, v0 = rng.normal(size=(B, nv)) * 0.3, rng.normal(size=(B, nv))
+    taus = rng.normal(size=(30, B, nv)) * 20.0
     batch = Plant.stack(plants)
     batch.reset(q0, v0)
     frozen = STACK + 1

@@ -161,7 +161,7 @@ class Plant:
         out.batch = len(plants)
         out.models = [p.model for p in plants]
         out._data0 = first.model.createData()
-        out._stacks = stacks(out.models) if out.batch > 1 else []  # one ABA call per stack
+        out._stacks = stacks(out.models)  # one ABA call per stack of up to STACK runs
         out.effort_limit = np.stack([p.effort_limit for p in plants])
         out._neg_limit = -out.effort_limit
         if first._spring is not None:

@@ -73,14 +73,14 @@ import numpy as np
 from exopin.errors import ConfigError
 from exopin.io.config import require
 from exopin.scenario.gains import ABSOLUTE_KEYS
-from exopin.simulation.resources import DEFAULT_BATCH, check_batch
+from exopin.simulation.resources import DEFAULT_BATCH
 from exopin.studies.executor import Backend, InlineBackend
 from exopin.studies.extra import import_studies_module
 from exopin.studies.hypervolume import dominated_share, hypervolume, non_dominated
 from exopin.studies.montecarlo import impedance_tables, run_specs, validate
 from exopin.studies.runs import RunResult, balanced_batch, batches, evaluate_batch
 from exopin.studies.sampling import Sample, draw_samples
-from exopin.studies.tuning import SEARCH_SPACES, _round, gains_table
+from exopin.studies.tuning import SEARCH_SPACES, _round, check_budget, gains_table
 
 #: Every controller gets a front (each tuned on itself).
 CONTROLLERS = ("imp-asmc", "asmc", "imp-smc", "smc", "imp-ctc", "ctc", "astsm")
@@ -169,11 +169,7 @@ class ParetoSettings:
     batch: int = DEFAULT_BATCH
 
     def __post_init__(self):
-        check_batch(self.batch)
-        require(self.trials >= 1, f"--trials must be at least 1, got {self.trials}")
-        require(self.train_samples >= 1, "--train-samples must be at least 1")
-        require(self.test_samples >= 1, "--test-samples must be at least 1")
-        require(self.train_duration > 0.0, "--train-duration must be positive [s]")
+        check_budget(self)
         require(self.test_duration > 0.0, "--test-duration must be positive [s]")
         require(self.bootstrap >= 1, f"--bootstrap must be at least 1, got {self.bootstrap}")
         require(self.smoothness_level > 0.0, "--smoothness-level must be positive [N·m/s]")

@@ -236,12 +236,14 @@ def batch_costs(
 def plant_call_costs(config: dict, batch: int = 64, calls: int = 200) -> dict[str, float]:
     """µs per ABA of B different sampled plants, three ways.
 
-    A loop of ``pinocchio.aba`` over their models; one call per stack of up to
-    :data:`~exopin.model.stack.STACK` models (what the batched plant does); and
-    ``pinocchio.abaInParallel`` on a ModelPool (one model for every column: what it can do; it
-    takes one model per thread, not one per column, so it cannot integrate B different plants).
+    A loop of ``pinocchio.aba`` over their models; the batched plant's own call
+    (:meth:`Plant.acceleration` of :meth:`Plant.stack`: one ``pinocchio.aba`` per stack of up to
+    :data:`~exopin.model.stack.STACK` models); and ``pinocchio.abaInParallel`` on a ModelPool (one
+    model for every column: what it can do; it takes one model per thread, not one per column, so
+    it cannot integrate B different plants).
     """
-    from exopin.model.stack import stacks
+    from exopin.model.plant import Plant
+    from exopin.model.stack import STACK
 
     worlds, _ = sampled_worlds(config, batch, "ctc")
     models = [w.true_model for w in worlds]
@@ -254,14 +256,14 @@ def plant_call_costs(config: dict, batch: int = 64, calls: int = 200) -> dict[st
 
     out = {"loop_of_aba_us": 1e6 * median_time(lambda: [loop() for _ in range(calls)]) / calls}
     out["loop_of_aba_us"] /= batch
-    parts = stacks(models)
+    plant = Plant.stack([Plant(m) for m in models])
 
     def stacked():
-        return [pin.aba(m, d, q[r].ravel(), v[r].ravel(), tau[r].ravel()) for r, m, d in parts]
+        return plant.acceleration(q, v, tau)
 
     out["stacked_aba_us"] = 1e6 * median_time(lambda: [stacked() for _ in range(calls)]) / calls
     out["stacked_aba_us"] /= batch
-    out["stack_size"] = parts[0][1].nv // models[0].nv
+    out["stack_size"] = min(STACK, batch)
     if hasattr(pin, "abaInParallel"):
         Q, V, T = (np.asfortranarray(a.T) for a in (q, v, tau))
         res = np.zeros_like(Q)

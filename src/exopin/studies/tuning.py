@@ -137,11 +137,20 @@ class TuningSettings:
     batch: int = DEFAULT_BATCH
 
     def __post_init__(self):
-        check_batch(self.batch)
-        require(self.trials >= 1, f"--trials must be at least 1, got {self.trials}")
-        require(self.train_samples >= 1, "--train-samples must be at least 1")
-        require(self.test_samples >= 1, "--test-samples must be at least 1")
-        require(self.train_duration > 0.0, "--train-duration must be positive [s]")
+        check_budget(self)
+
+
+def check_budget(settings) -> None:
+    """The checks a tuning and a Pareto study share: batch, trials, samples, training duration.
+
+    Raises:
+        ConfigError: naming the option that is out of range.
+    """
+    check_batch(settings.batch)
+    require(settings.trials >= 1, f"--trials must be at least 1, got {settings.trials}")
+    require(settings.train_samples >= 1, "--train-samples must be at least 1")
+    require(settings.test_samples >= 1, "--test-samples must be at least 1")
+    require(settings.train_duration > 0.0, "--train-duration must be positive [s]")
 
 
 @dataclass(eq=False)
