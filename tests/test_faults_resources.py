@@ -194,7 +194,7 @@ def _start_study(tmp_path):
             signal.SIGINT,
             marks=pytest.mark.xfail(
                 reason="open bug: a SIGINT to the study's process sometimes ends it only after "
-                "about 18 s (2 of 5 runs of this test, 2026-12-15), as if the running and queued "
+                "about 18 s (2 of 8 runs of this test, 2026-12-15), as if the running and queued "
                 "runs were awaited; SIGTERM, which raises the same KeyboardInterrupt subclass, "
                 "ends it at once",
                 strict=False,
