@@ -161,6 +161,17 @@ def test_a_verdict_without_a_steady_window_is_na_not_nan():
     assert "nan" not in " ".join(lines)
 
 
+def _as_in_a_terminal() -> None:
+    """Give the study the signal dispositions of a terminal's foreground job: SIGINT by default.
+
+    A job started with ``&`` from a non-interactive shell (``pytest ... &``, a CI step sent to
+    the background) inherits SIGINT ignored, and Python then leaves it ignored: the study would
+    rightly run to its end. Ctrl-C at a terminal reaches a process whose SIGINT is not ignored,
+    which is the case under test.
+    """
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _start_study(tmp_path):
     """A study long enough to be killed mid-run: 16 single runs of 30 s, about 20 s on 2 workers
     (4 batched runs of 3 s once finished before the signal came)."""
@@ -169,6 +180,7 @@ def _start_study(tmp_path):
          "--duration", "30", "--batch", "1", "--controller", "imp-asmc", "--workers", "2",
          "--no-plots", "--trajectory", "natural", "--out", str(tmp_path / "study")],
         cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        preexec_fn=_as_in_a_terminal,
     )  # fmt: skip
     parent = psutil.Process(process.pid)
     deadline = time.time() + 120
@@ -185,23 +197,7 @@ def _start_study(tmp_path):
     return process, parent.children(recursive=True)
 
 
-@pytest.mark.parametrize(
-    "sig",
-    [
-        signal.SIGTERM,
-        signal.SIGKILL,
-        pytest.param(
-            signal.SIGINT,
-            marks=pytest.mark.xfail(
-                reason="open bug: a SIGINT to the study's process sometimes ends it only after "
-                "about 18 s (2 of 8 runs of this test, 2026-12-15), as if the running and queued "
-                "runs were awaited; SIGTERM, which raises the same KeyboardInterrupt subclass, "
-                "ends it at once",
-                strict=False,
-            ),
-        ),
-    ],
-)
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL, signal.SIGINT])
 def test_a_killed_study_leaves_no_process_behind_and_its_pipes_close(tmp_path, sig):
     process, family = _start_study(tmp_path)
     process.send_signal(sig)
