@@ -25,6 +25,7 @@ def _result(per_world_64=0.004, single_ratio=3.0, stacked=0.5):
             "per_world": per_world,
             "per_world_ratio": {b: v / bare for b, v in per_world.items()},
             "bytes_per_run_and_simulated_s": 1e6,
+            "streamed_bytes_per_run_and_simulated_s": 2.5e5,
         },
         "aba_us": {"loop_of_aba_us": 1.0, "stacked_aba_us": stacked, "stack_size": 16},
     }
@@ -42,6 +43,12 @@ def test_the_floor_and_the_split_of_a_tick_follow_from_the_figures():
     assert "At B = 64 a world's tick costs 4.0 µs: 2.0 µs of ABA and 2.0 µs (0.10×" in text
     # the stages: 20 + 12 + 4 + 2 = 38 µs = 1.90× the bare tick
     assert "add up to 38.0 µs = 1.90× the bare tick" in text
+
+
+def test_the_memory_of_a_run_is_stated_with_and_without_its_logs():
+    text = _text()
+    assert "1.00 MB per simulated second with its full logs" in text
+    assert "0.25 MB with its measures only" in text
 
 
 def test_the_verdicts_compare_with_the_targets():

@@ -46,6 +46,12 @@ from exopin.model.actuator import Actuator
 from exopin.model.plant import Plant
 from exopin.model.robot import Robot
 from exopin.simulation.log import RunLog
+from exopin.simulation.metrics import (
+    METRIC_SIGNALS,
+    METRICS_BLOCK,
+    MetricsAccumulator,
+    RunMetrics,
+)
 
 
 @dataclass(eq=False)
@@ -127,8 +133,8 @@ SIGNALS = ("q", "qd", "q_r", "qd_r", "tau", "tau_cmd", "tau_e", "z1", "z2", "z3"
 
 
 def run_batch(
-    worlds: Sequence[World], controllers: Sequence[Controller]
-) -> list[RunLog | SimulationDiverged]:
+    worlds: Sequence[World], controllers: Sequence[Controller], logs: bool = True
+) -> list[RunLog | RunMetrics | SimulationDiverged]:
     """Simulate B runs together: run b is ``controllers[b]`` in ``worlds[b]``.
 
     The runs may differ in everything that is drawn or chosen per run (the true plant, the
@@ -138,15 +144,21 @@ def run_batch(
     (the components' ``stack``), so run b of a batch gives the same log, bit for bit, as the same
     run alone (tested). A run that diverges is frozen and reported; the others go on.
 
+    With ``logs=False`` (what a study that needs only the measures asks) the loop keeps one block
+    of :data:`~exopin.simulation.metrics.METRICS_BLOCK` ticks of logs and feeds each full block to
+    the runs' :class:`~exopin.simulation.metrics.MetricsAccumulator`: the memory of the logs does
+    not grow with the duration, and the measures equal those of the full log bit for bit.
+
     Returns:
-        One entry per run, in order: its :class:`RunLog`, or the :class:`SimulationDiverged` it
+        One entry per run, in order: its :class:`RunLog` (with ``logs=False``, its
+        :class:`~exopin.simulation.metrics.RunMetrics`), or the :class:`SimulationDiverged` it
         ended with (not raised).
 
     Raises:
         ConfigError: the runs differ in structure (the message names what), or the lists differ
             in length.
     """
-    batch = _Batch(worlds, controllers)
+    batch = _Batch(worlds, controllers, logs)
     with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
         return batch.simulate()
 
@@ -182,8 +194,11 @@ def _stack_grid(arrays: Sequence[np.ndarray]) -> np.ndarray:
 class _Batch:
     """The B runs of :func:`run_batch`: stacked stages, the loop, and the split into logs."""
 
-    def __init__(self, worlds: Sequence[World], controllers: Sequence[Controller]):
+    def __init__(
+        self, worlds: Sequence[World], controllers: Sequence[Controller], logs: bool = True
+    ):
         worlds, controllers = list(worlds), list(controllers)
+        self.keep_logs = bool(logs)
         if not worlds or len(worlds) != len(controllers):
             raise ConfigError(
                 f"run_batch needs one controller per world, got {len(worlds)} worlds and "
@@ -268,6 +283,8 @@ class _Batch:
         """
         B, n, robot = self.B, self.robot.n, self.robot
         log = {name: np.empty((K, B, n)) for name in SIGNALS}
+        if not self.keep_logs:  # one block of the signals the measures read
+            return log, [], [], None
         extra_logs = [
             (rows, name, np.empty((K, rows.stop - rows.start, n)), getter)
             for part, rows in self.parts
@@ -317,7 +334,15 @@ class _Batch:
         plant, observer, controller = self.plant, self.observer, self.controller
         controller.reset(self.dt)
         self.patient.reset()
-        log, extra_logs, imp_logs, log_passive = self._allocate_logs(K)
+        # Logs of every tick, or (logs=False) of one block, fed to the measures as it fills.
+        length = K if self.keep_logs else min(K, METRICS_BLOCK)
+        log, extra_logs, imp_logs, log_passive = self._allocate_logs(length)
+        accumulators = None
+        if not self.keep_logs:
+            accumulators = [
+                MetricsAccumulator(w.t, w.period, w.robot.effort_limits) for w in self.worlds
+            ]
+        k0, flush = 0, (length - 1 if accumulators is not None else -1)  # the block's first, last
         log_q, log_qd, log_qr, log_qdr = log["q"], log["qd"], log["q_r"], log["qd_r"]
         log_tau, log_cmd, log_te = log["tau"], log["tau_cmd"], log["tau_e"]
         log_z1, log_z2, log_z3 = log["z1"], log["z2"], log["z3"]
@@ -357,9 +382,10 @@ class _Batch:
         tau_e = np.empty((B, n))
         wall_start = time.perf_counter()
         for k in range(K):
+            i = k - k0  # the row of the logs
             q, v = active_state()
             if log_passive is not None:
-                log_passive[k] = plant.q[:, passive_index]
+                log_passive[i] = plant.q[:, passive_index]
             norm2 = np.add.reduce(q * q, axis=-1)
             if not (norm2 < limit2).all():  # also catches NaN: a comparison with NaN is False
                 self._diverged(~(norm2 < limit2) & running, outcome, running, k, q)
@@ -390,30 +416,55 @@ class _Batch:
             if supervisor is not None:
                 tau_cmd = supervisor.step(m.t, m_q, m_qd, m_tau_e, tau_cmd)
             for rows, part, logs in imp_logs:
-                logs["xi"][k] = part.xi
-                logs["xi_dot"][k] = part.xi_dot
-                logs["tau_e_meas"][k] = m_tau_e[rows]
-                logs["tank_energy"][k] = part.tank_energy
-            log_q[k] = q
-            log_qd[k] = v
-            log_qr[k] = m_qref
-            log_qdr[k] = m_qdref
-            log_cmd[k] = tau_cmd
-            log_te[k] = tau_e
-            log_z1[k] = z1
-            log_z2[k] = z2
-            log_z3[k] = z3
+                logs["xi"][i] = part.xi
+                logs["xi_dot"][i] = part.xi_dot
+                logs["tau_e_meas"][i] = m_tau_e[rows]
+                logs["tank_energy"][i] = part.tank_energy
+            log_q[i] = q
+            log_qd[i] = v
+            log_qr[i] = m_qref
+            log_qdr[i] = m_qdref
+            log_cmd[i] = tau_cmd
+            log_te[i] = tau_e
+            log_z1[i] = z1
+            log_z2[i] = z2
+            log_z3[i] = z3
             for _, _, array, getter in extra_logs:
-                array[k] = getter()
+                array[i] = getter()
             if actuator is None:
                 applied = plant_step(tau_cmd, tau_e, tau_d[k])
-                log_tau[k] = applied
+                log_tau[i] = applied
             else:
-                log_tau[k] = plant_step(actuator.step(tau_cmd), tau_e, tau_d[k])
+                log_tau[i] = plant_step(actuator.step(tau_cmd), tau_e, tau_d[k])
                 applied = plant.saturate(tau_cmd)
             update(q_meas, applied)  # Euler step: the estimates now predict t_{k+1}
+            if k == flush:  # a block of logs is full (or the run ends): feed the measures
+                self._feed(accumulators, log, k0, i + 1, outcome)
+                k0, flush = k + 1, min(k + length, K - 1)
         wall = (time.perf_counter() - wall_start) / B
+        if accumulators is not None:
+            return self._summaries(accumulators, outcome, wall)
         return self._collect(log, extra_logs, imp_logs, log_passive, outcome, wall)
+
+    def _feed(self, accumulators, log, k0: int, m: int, outcome) -> None:
+        """Feed the ticks ``[k0, k0 + m)`` of every run still going to its measures."""
+        for b, accumulator in enumerate(accumulators):
+            if outcome[b] is None:
+                signals = {key: log[key][:m, b] for key in METRIC_SIGNALS if key != "q_d"}
+                accumulator.add(k0, q_d=self.worlds[b].q_d[k0 : k0 + m], **signals)
+
+    def _summaries(self, accumulators, outcome, wall: float) -> list:
+        """Each run's :class:`RunMetrics` (or its divergence)."""
+        supervisor = self.supervisor
+        events = [[] for _ in range(self.B)]
+        if supervisor is not None:
+            events = _events_per_run(supervisor, self.B)
+        return [
+            outcome[b]
+            if outcome[b] is not None
+            else RunMetrics(self.members[b].name, accumulators[b].result(), events[b], wall)
+            for b in range(self.B)
+        ]
 
     def _collect(self, log, extra_logs, imp_logs, log_passive, outcome, wall: float) -> list:
         """Each run's :class:`RunLog` (or its divergence) from the batch's logs."""

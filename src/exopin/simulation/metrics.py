@@ -36,7 +36,7 @@ same measures over the ticks before it (the controller's own torque).
 
 from __future__ import annotations
 
-from dataclasses import fields, replace
+from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 
@@ -60,34 +60,153 @@ METRIC_KEYS = (
 )
 
 
-def _rms(x: np.ndarray) -> np.ndarray:
-    return np.sqrt(np.mean(np.square(x), axis=0))
+#: Ticks per block of :class:`MetricsAccumulator`: its sums run block by block, so that a run fed
+#: whole and a run fed as it goes (a study's loop, which keeps one block of logs) give the same
+#: measures, bit for bit.
+METRICS_BLOCK = 1024
+
+
+class MetricsAccumulator:
+    """The measures of :func:`compute_metrics`, fed with a run's signals block by block, in order.
+
+    A study needs only these measures of a run, not its log: its loop keeps one block of
+    :data:`METRICS_BLOCK` ticks of logs and feeds them here
+    (:func:`exopin.simulation.loop.run_batch` with ``logs=False``), so its memory does not grow
+    with the run's duration. Each block is added to the running sums in the same way whether the
+    run came whole or block by block, so the two give the same values bit for bit (tested).
+
+    Args:
+        t: the control grid [s], shape (K,).
+        period: the gait period T [s] (steady: t ≥ T; all of a run shorter than two steady ticks).
+        effort_limit: the joints' effort limits [N·m], shape (n,).
+    """
+
+    def __init__(self, t: np.ndarray, period: float, effort_limit: np.ndarray):
+        t = np.asarray(t, dtype=float)
+        steady = t >= period
+        if steady.sum() < 2:
+            steady = np.ones_like(steady)  # a run shorter than one cycle: use all of it
+        self.steady = steady
+        self.ticks = len(t)
+        self.dt = float(t[1] - t[0]) if len(t) > 1 else float("nan")
+        self.effort_limit = np.asarray(effort_limit, dtype=float)
+        self.next_tick = 0
+        self._sums: dict[str, np.ndarray] = {}
+        self._peaks: dict[str, np.ndarray] = {}
+        self._last_tau: np.ndarray | None = None  # the last steady τ row, for τ_{k+1} − τ_k
+
+    def add(self, k0: int, **signals: np.ndarray) -> None:
+        """Feed the ticks ``[k0, k0 + m)`` of the run: ``q, q_r, q_d, qd, tau, tau_cmd, tau_e, z2``.
+
+        Each signal is (m, n). ``k0`` must be the next tick not yet fed, and a block boundary (a
+        multiple of :data:`METRICS_BLOCK`); ``m`` spans whole blocks except at the end of the run.
+
+        Raises:
+            ValueError: the ticks are not the next ones, or do not cut the run at block
+                boundaries.
+        """
+        m = len(signals["q"])
+        end = k0 + m
+        aligned = k0 % METRICS_BLOCK == 0 and (end % METRICS_BLOCK == 0 or end == self.ticks)
+        if k0 != self.next_tick or not aligned:
+            raise ValueError(
+                f"ticks [{k0}, {end}) of a run of {self.ticks} fed after {self.next_tick}: feed "
+                f"the run in order, cut at multiples of {METRICS_BLOCK} ticks"
+            )
+        for start in range(0, m, METRICS_BLOCK):
+            rows = slice(start, min(start + METRICS_BLOCK, m))
+            self._block(k0 + start, {key: a[rows] for key, a in signals.items()})
+        self.next_tick = end
+
+    def _sum(self, key: str, block: np.ndarray) -> None:
+        # The running sum goes in as the block's first row: NumPy adds the rows of an (m, n)
+        # array one after the other, so with n > 1 the result is also the plain sum over the run.
+        if key in self._sums:
+            block = np.concatenate([self._sums[key][None], block])
+        self._sums[key] = np.add.reduce(block, axis=0)
+
+    def _peak(self, key: str, block: np.ndarray) -> None:
+        value = np.max(block, axis=0)
+        self._peaks[key] = value if key not in self._peaks else np.maximum(self._peaks[key], value)
+
+    def _block(self, k0: int, x: dict[str, np.ndarray]) -> None:
+        steady = self.steady[k0 : k0 + len(x["q"])]
+        err = np.degrees(x["q"] - x["q_r"])
+        err_d = np.degrees(x["q"] - x["q_d"])[steady]
+        abs_err = np.abs(err)
+        self._sum("err2", np.square(err))
+        self._peak("abs_err", abs_err)
+        self._sum("err2_steady", np.square(err[steady]))
+        self._sum("abs_err_steady", abs_err[steady])
+        self._sum("err_d2", np.square(err_d))
+        self._sum("abs_err_d", np.abs(err_d))
+        self._sum("tau_e2", np.square(x["tau_e"][steady]))
+        self._peak("abs_tau_e", np.abs(x["tau_e"]))
+        tau_steady = x["tau"][steady]
+        self._sum("tau2", np.square(tau_steady))
+        self._peak("abs_tau", np.abs(x["tau"]))
+        self._sum("saturated", (np.abs(x["tau_cmd"]) >= self.effort_limit).astype(float))
+        if self._last_tau is not None:
+            tau_steady = np.concatenate([self._last_tau, tau_steady])
+        self._sum("tv", np.abs(np.diff(tau_steady, axis=0)))
+        if len(tau_steady):
+            self._last_tau = tau_steady[-1:].copy()
+        self._sum("observer2", np.square((x["z2"] - x["qd"])[steady]))
+
+    def result(self) -> dict[str, list[float]]:
+        """The measures (the keys of :data:`METRIC_KEYS`, one value per joint).
+
+        Raises:
+            ValueError: not every tick of the run was fed.
+        """
+        if self.next_tick != self.ticks:
+            raise ValueError(f"only {self.next_tick} of the run's {self.ticks} ticks were fed")
+        all_ticks, steady = self.ticks, int(self.steady.sum())
+        s, p = self._sums, self._peaks
+        out = {
+            "rms_error_deg": np.sqrt(s["err2"] / all_ticks),
+            "max_abs_error_deg": p["abs_err"],
+            "rms_error_steady_deg": np.sqrt(s["err2_steady"] / steady),
+            "mean_abs_error_steady_deg": s["abs_err_steady"] / steady,
+            "rms_error_desired_deg": np.sqrt(s["err_d2"] / steady),
+            "mean_abs_error_desired_deg": s["abs_err_d"] / steady,
+            "interaction_rms_nm": np.sqrt(s["tau_e2"] / steady),
+            "interaction_peak_nm": p["abs_tau_e"],
+            "torque_rms_nm": np.sqrt(s["tau2"] / steady),
+            "torque_peak_nm": p["abs_tau"],
+            "saturation_fraction": s["saturated"] / all_ticks,
+            "chattering": s["tv"] / (steady - 1) / self.dt if steady > 1 else s["tv"] * np.nan,
+            "observer_rms_velocity_error": np.sqrt(s["observer2"] / steady),
+        }
+        return {key: [float(v) for v in out[key]] for key in METRIC_KEYS}
+
+
+@dataclass(eq=False)
+class RunMetrics:
+    """What a study keeps of a finished run: its measures and events, not its log.
+
+    Attributes:
+        controller: the controller's name.
+        metrics: :func:`compute_metrics` of the run (the keys of :data:`METRIC_KEYS`).
+        events: the safety supervisor's events, as in :attr:`RunLog.events`.
+        wall_time_s: the wall-clock time of the run [s].
+    """
+
+    controller: str
+    metrics: dict[str, list[float]]
+    events: list[dict] = field(default_factory=list)
+    wall_time_s: float = 0.0
+
+
+#: The signals :class:`MetricsAccumulator` reads (RunLog attributes).
+METRIC_SIGNALS = ("q", "q_r", "q_d", "qd", "tau", "tau_cmd", "tau_e", "z2")
 
 
 def compute_metrics(log: RunLog) -> dict[str, list[float]]:
     """Return the measures of one run, each a list with one value per joint (see module doc)."""
-    steady = log.steady()
-    if steady.sum() < 2:
-        steady = np.ones_like(steady)  # a run shorter than one cycle: use all of it
-    err = np.degrees(log.q - log.q_r)
-    err_d = np.degrees(log.q - log.q_d)
-    tau_steady = log.tau[steady]
-    out = {
-        "rms_error_deg": _rms(err),
-        "max_abs_error_deg": np.max(np.abs(err), axis=0),
-        "rms_error_steady_deg": _rms(err[steady]),
-        "mean_abs_error_steady_deg": np.mean(np.abs(err[steady]), axis=0),
-        "rms_error_desired_deg": _rms(err_d[steady]),
-        "mean_abs_error_desired_deg": np.mean(np.abs(err_d[steady]), axis=0),
-        "interaction_rms_nm": _rms(log.tau_e[steady]),
-        "interaction_peak_nm": np.max(np.abs(log.tau_e), axis=0),
-        "torque_rms_nm": _rms(tau_steady),
-        "torque_peak_nm": np.max(np.abs(log.tau), axis=0),
-        "saturation_fraction": np.mean(np.abs(log.tau_cmd) >= log.effort_limit, axis=0),
-        "chattering": np.mean(np.abs(np.diff(tau_steady, axis=0)), axis=0) / log.dt,
-        "observer_rms_velocity_error": _rms(log.z2[steady] - log.qd[steady]),
-    }
-    return {key: [float(x) for x in out[key]] for key in METRIC_KEYS}
+    accumulator = MetricsAccumulator(log.t, log.period, log.effort_limit)
+    accumulator.add(0, **{key: getattr(log, key) for key in METRIC_SIGNALS})
+    return accumulator.result()
 
 
 #: The keys of :func:`safety_metrics`.

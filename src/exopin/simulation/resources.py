@@ -57,6 +57,11 @@ __all__ = [
 GIB = float(2**30)
 #: float64 values per tick and joint a run needs at its peak (measured 27-42, with margin).
 FLOATS_PER_TICK_JOINT = 64
+#: The same for a run of a study that keeps only its measures (``run_batch(..., logs=False)``):
+#: its world's inputs (reference, noise, disturbance) and the batch's stacked copies of them; the
+#: logs are one block of ticks, whatever the duration (measured 21 with tracemalloc on batches of
+#: 8 runs of 10 s and 20 s, 2026-12-15; with margin).
+STREAMED_FLOATS_PER_TICK_JOINT = 32
 #: float64 values per tick and joint a kept run log holds (ten logged signals plus θ_d, θ̇_d...).
 LOG_FLOATS_PER_TICK_JOINT = 20
 #: Seconds per control tick (controller, observer, bookkeeping) [s].
@@ -79,9 +84,10 @@ LONG_WORK_S = 600.0
 #: scripts/benchmark.py`` times B = 1 ... 256: the cost per run and tick falls steeply up to 32
 #: and little after (about 15 % from 32 to 64); the 1,400-run robustness study on 2 workers took
 #: 74.6 s with batches of 32 and 69.4 s with 64 (``exopin.studies.performance.study_throughput``,
-#: 2026-12-15, 2 cores). A batch holds every run's log while it runs (:meth:`RunSize.memory_bytes`,
-#: about 15 MiB per 10 s run), and 64 would halve the longest study that fits the default memory
-#: bound on 2 workers (to runs of about 20 s); 32 keeps it at about 40 s for 7 % more time.
+#: 2026-12-15, 2 cores). A study's run holds its inputs and one block of logs, not its whole log
+#: (:meth:`RunSize.memory_bytes` with ``streamed``: about 8 MB per 10 s run), and 64 would halve
+#: the longest study that fits the default memory bound on 2 workers (to runs of about 40 s); 32
+#: keeps it at about 85 s for 7 % more time.
 DEFAULT_BATCH = 32
 DEFAULT_MAX_MEMORY_GB = 4.0
 DEFAULT_MAX_HOURS = 24.0
@@ -121,6 +127,7 @@ class RunSize:
         substeps: RK4 plant steps per tick.
         delay_ticks: the actuator's transport delay d.
         table_ticks: control ticks in one gait period (the impedance table's length).
+        streamed: the run keeps only its measures, not its log (a study's runs).
     """
 
     steps: float
@@ -128,15 +135,15 @@ class RunSize:
     substeps: float = 1.0
     delay_ticks: float = 0.0
     table_ticks: float = 0.0
+    streamed: bool = False
 
     @property
     def memory_bytes(self) -> float:
         """Peak memory of one run [bytes]."""
         n = self.joints
+        floats = STREAMED_FLOATS_PER_TICK_JOINT if self.streamed else FLOATS_PER_TICK_JOINT
         return 8.0 * (
-            FLOATS_PER_TICK_JOINT * self.steps * n
-            + (self.delay_ticks + 1.0) * n
-            + 3.0 * self.table_ticks * n * n
+            floats * self.steps * n + (self.delay_ticks + 1.0) * n + 3.0 * self.table_ticks * n * n
         )
 
     @property
@@ -166,10 +173,13 @@ def _number(value: Any, default: float) -> float:
     return out if not math.isnan(out) else default
 
 
-def run_size(config: Mapping[str, Any], joints: int, period: float | None = None) -> RunSize:
+def run_size(
+    config: Mapping[str, Any], joints: int, period: float | None = None, streamed: bool = False
+) -> RunSize:
     """The :class:`RunSize` of one run of ``config`` on a robot of ``joints`` active joints.
 
-    Values that are not numbers count as neutral here (their own checks name them).
+    ``streamed``: the run keeps only its measures (a study's). Values that are not numbers count
+    as neutral here (their own checks name them).
     """
     sc = config.get("scenario", {})
     dt = _number(sc.get("control_dt"), 0.001)
@@ -183,6 +193,7 @@ def run_size(config: Mapping[str, Any], joints: int, period: float | None = None
         substeps=max(_number(sc.get("plant_substeps"), 1.0), 1.0),
         delay_ticks=max(_number(act.get("delay_ticks", 0), 0.0), 0.0),
         table_ticks=max(period, 0.0) / dt,
+        streamed=bool(streamed),
     )
 
 

@@ -398,7 +398,7 @@ def run_study(
     joint_names = validate(config, study.trajectories)
     # Refuse work that memory or the time bound cannot hold (warn of long work) before drawing.
     check_work(
-        run_size(config, len(joint_names)),
+        run_size(config, len(joint_names), streamed=True),  # evaluate_batch keeps the measures
         int(study.samples) * len(study.trajectories) * len(study.controllers),
         1 if backend is None else backend.workers,
         what="the study",

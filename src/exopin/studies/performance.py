@@ -195,7 +195,8 @@ def batch_costs(
     Returns:
         ``bare`` and ``single`` [s per simulated s], ``per_world`` {B: s per world and simulated
         s}, their ratios to the bare loop, and ``bytes_per_run``: the memory a batch's run holds
-        (its logs and stacked inputs, measured by tracemalloc at B = 8).
+        (its logs and stacked inputs, measured by tracemalloc at B = 8); the ``streamed_`` figure
+        is that of a study's run, which keeps only its measures (one block of logs).
     """
     import tracemalloc
 
@@ -214,10 +215,13 @@ def batch_costs(
             per_world[size].append(wall / duration / size)
     bare_s, single = min(bare), min(single)
     per_world = {size: min(values) for size, values in per_world.items()}
-    tracemalloc.start()
-    run_batch(worlds[:8], controllers[:8])
-    peak = tracemalloc.get_traced_memory()[1]
-    tracemalloc.stop()
+    peaks = {}
+    for logs in (True, False):  # a comparison's full logs; a study's measures only
+        tracemalloc.start()
+        run_batch(worlds[:8], controllers[:8], logs=logs)
+        peaks[logs] = tracemalloc.get_traced_memory()[1]
+        tracemalloc.stop()
+    peak = peaks[True]
     return {
         "controller": name,
         "duration_s": duration,
@@ -230,6 +234,7 @@ def batch_costs(
         "per_world_ratio": {size: value / bare_s for size, value in per_world.items()},
         "bytes_per_run": peak / 8,
         "bytes_per_run_and_simulated_s": peak / 8 / duration,
+        "streamed_bytes_per_run_and_simulated_s": peaks[False] / 8 / duration,
     }
 
 
@@ -433,8 +438,12 @@ def performance_markdown(
         "integrate different plants (on one model it costs "
         f"{aba.get('abaInParallel_1_threads_one_model_us', float('nan')):.2f} µs per column with "
         "one thread). A batch's run holds "
-        f"{batch['bytes_per_run_and_simulated_s'] / 1e6:.2f} MB per simulated second (its logs "
-        "and stacked inputs; a study keeps only the metrics).",
+        f"{batch['bytes_per_run_and_simulated_s'] / 1e6:.2f} MB per simulated second with its "
+        "full logs (a comparison's) and "
+        f"{batch['streamed_bytes_per_run_and_simulated_s'] / 1e6:.2f} MB with its measures only "
+        "(a study's: its logs are one block of ticks whatever the duration; what still grows "
+        "with it is the batch's stacked copy of the runs' inputs, the reference, noise and "
+        "disturbance). Both count what the batch allocates, not the worlds built before it.",
         "",
     ]
     return "\n".join(lines)
@@ -523,8 +532,10 @@ def run_benchmark(
     for size, value in batches["per_world"].items():
         ratio = batches["per_world_ratio"][size]
         emit(f"  B = {size:<4d} {value:8.5f} s per world and simulated s   {ratio:5.3f}× bare")
-    emit(f"  memory per run of a batch: {batches['bytes_per_run_and_simulated_s'] / 1e6:.2f} MB "
-         "per simulated second")  # fmt: skip
+    full, streamed = (batches[key] / 1e6 for key in (
+        "bytes_per_run_and_simulated_s", "streamed_bytes_per_run_and_simulated_s"))  # fmt: skip
+    emit(f"  memory per run of a batch: {full:.2f} MB per simulated second with full logs, "
+         f"{streamed:.2f} MB with the measures only")  # fmt: skip
     plant = plant_call_costs(config)
     result["aba_us"] = plant
     emit("\none ABA of 64 different sampled plants [µs per plant]")

@@ -175,9 +175,9 @@ def evaluate_batch(
     """Run ``specs`` as one batch of the closed loop (the function every worker calls).
 
     The specs must name one controller on one trajectory (what :func:`batches` groups); each
-    keeps its own sampled plant, patient, noise and gains. The metrics of each run are computed
-    as soon as the batch ends and its logs dropped, so a worker holds at most one batch of logs
-    (:func:`exopin.simulation.resources.run_size` bytes per run). A run's result does not depend on
+    keeps its own sampled plant, patient, noise and gains. The loop computes the measures as it
+    goes and keeps one block of logs (``run_batch(..., logs=False)``); with ``extra_metrics`` it
+    keeps the batch's full logs until it ends. A run's result does not depend on
     the batch it ran in (the loop is bit-identical per run,
     :func:`exopin.simulation.loop.run_batch`). The nominal robot and the reference are built once
     per process and reused (they depend only on the ``[robot]`` table and on the trajectory, period
@@ -213,7 +213,9 @@ def evaluate_batch(
         worlds.append(world)
         controllers.append(controller)
     start = time.perf_counter()
-    outcomes = run_batch(worlds, controllers)
+    # Only the measures are kept: the loop feeds them block by block and keeps no full log,
+    # unless an extra measure needs the log.
+    outcomes = run_batch(worlds, controllers, logs=extra_metrics is not None)
     wall = (time.perf_counter() - start) / len(specs)
     results = []
     for spec, world, outcome in zip(specs, worlds, outcomes, strict=True):
@@ -240,10 +242,11 @@ def evaluate_batch(
                 spec.controller,
                 diverged=False,
                 diverged_at=None,
-                metrics={
-                    **compute_metrics(outcome),
-                    **({} if extra_metrics is None else extra_metrics(outcome)),
-                },
+                metrics=(
+                    outcome.metrics
+                    if extra_metrics is None
+                    else {**compute_metrics(outcome), **extra_metrics(outcome)}
+                ),
                 stop=str(stops[0]["kind"]) if stops else None,
                 stopped_at=float(stops[0]["time"]) if stops else None,
                 simulated_s=float(len(world.t) * world.dt),
