@@ -194,3 +194,21 @@ def test_the_logs_of_a_streamed_batch_do_not_grow_with_the_duration():
     # per simulated second, the full logs hold about 20 values per tick and joint; a streamed
     # batch only the stacked copy of its inputs, about 6
     assert full > 0 and streamed < 0.5 * full, (full, streamed)
+
+
+def test_a_studys_memory_check_counts_runs_that_keep_only_their_measures(monkeypatch):
+    from exopin.errors import ConfigError
+    from exopin.simulation.resources import GIB, MEMORY_ENV, run_size
+    from exopin.studies import Study, run_study
+
+    config = _config(**{"scenario.duration": 0.3})
+    full, streamed = (run_size(config, 3, streamed=s).memory_bytes for s in (False, True))
+    assert streamed < 0.75 * full
+    study = Study(config, ("asmc",), samples=1, seed=0, trajectories=("natural",))
+    # a bound between the two estimates: a study is run, since its runs keep no log ...
+    monkeypatch.setenv(MEMORY_ENV, f"{(streamed + full) / 2 / GIB:.9f}")
+    assert len(run_study(study).results) == 1
+    # ... and refused once even its runs' inputs do not fit
+    monkeypatch.setenv(MEMORY_ENV, f"{streamed / 2 / GIB:.9f}")
+    with pytest.raises(ConfigError, match=MEMORY_ENV):
+        run_study(study)

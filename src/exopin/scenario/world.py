@@ -38,8 +38,12 @@ def build_world(
     config: Mapping[str, Any],
     robot: Robot | None = None,
     reference: GaitTrajectory | None = None,
+    streamed: bool = False,
 ) -> World:
-    """Draw everything random for one comparison and tabulate it on the control grid."""
+    """Draw everything random for one comparison and tabulate it on the control grid.
+
+    ``streamed``: the run will keep only its measures (a study's), which its memory check counts.
+    """
     sc = config["scenario"]
     robot = build_robot(config) if robot is None else robot
     reference = build_reference(config, robot) if reference is None else reference
@@ -62,7 +66,7 @@ def build_world(
     require(0.0 < dt <= 0.01, f"scenario.control_dt = {dt} must be in (0, 0.01] s")
     require(sc["plant_substeps"] >= 1, "scenario.plant_substeps must be >= 1")
     # Refuse a run the memory (or the time bound) cannot hold, before tabulating anything.
-    check_run(run_size(config, n, reference.period))
+    check_run(run_size(config, n, reference.period, streamed=streamed))
     steps = int(round(duration / dt))
     require(steps >= 2, f"scenario.duration = {duration} s is shorter than two control periods")
     t = np.arange(steps) * dt

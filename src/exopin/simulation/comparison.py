@@ -94,6 +94,7 @@ def assemble_run(
     robot: Robot | None = None,
     reference: GaitTrajectory | None = None,
     impedance: TabulatedImpedance | None = None,
+    streamed: bool = False,
 ) -> tuple[World, Controller]:
     """The world and the controller of one run of controller ``name`` in ``config``.
 
@@ -106,10 +107,12 @@ def assemble_run(
         reference: θ_d, already built from ``config`` for ``robot``; None builds it.
         impedance: the impedance tabulated on the control grid (used by IMP-* and ASTSM only);
             None designs or loads it.
+        streamed: the run will keep only its measures (``run_batch(..., logs=False)``), which
+            the memory check of its world counts.
     """
     robot = build_robot(config) if robot is None else robot
     reference = build_reference(config, robot) if reference is None else reference
-    world = build_world(config, robot, reference)
+    world = build_world(config, robot, reference, streamed=streamed)
     if not uses_impedance(name):
         impedance = None
     elif impedance is None:

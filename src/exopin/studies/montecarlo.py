@@ -328,13 +328,19 @@ def run_specs(
     return specs
 
 
-def validate(config: Mapping[str, Any], trajectories: Sequence[str]) -> tuple[str, ...]:
-    """Build the base world of every trajectory (bad input fails here); return the joint names."""
+def validate(
+    config: Mapping[str, Any], trajectories: Sequence[str], streamed: bool = True
+) -> tuple[str, ...]:
+    """Build the base world of every trajectory (bad input fails here); return the joint names.
+
+    ``streamed``: the study's runs keep only their measures (False for a study whose extra
+    measure reads the logs, the Pareto study's), which the memory check of a run counts.
+    """
     robot = build_robot(config)
     for trajectory in trajectories:
         cfg = copy.deepcopy(dict(config))
         cfg["scenario"] = {**cfg["scenario"], "trajectory": trajectory}
-        build_world(cfg, robot, build_reference(cfg, robot))
+        build_world(cfg, robot, build_reference(cfg, robot), streamed=streamed)
     return tuple(robot.joint_names)
 
 

@@ -366,7 +366,7 @@ def tune_front(
     backend = backend or InlineBackend()
     start = time.perf_counter()
     if samples is None:
-        joints = validate(config, (gait,))
+        joints = validate(config, (gait,), streamed=False)
         samples = (
             draw_samples(config, joints, settings.seed, settings.train_samples, "train"),
             draw_samples(config, joints, settings.seed, settings.test_samples, "test"),
@@ -801,9 +801,9 @@ def run_pareto(
     settings = settings or ParetoSettings()
     backend = backend or InlineBackend()
     tables_by_drive = {d: drive_table(d) for d in drives}
-    joints = validate(config, tuple(gaits))
+    joints = validate(config, tuple(gaits), streamed=False)
     for table in tables_by_drive.values():
-        validate(with_drive(config, table), tuple(gaits))  # a bad drive fails before any trial
+        validate(with_drive(config, table), tuple(gaits), streamed=False)  # a bad drive fails first
     samples = (
         draw_samples(config, joints, settings.seed, settings.train_samples, "train"),
         draw_samples(config, joints, settings.seed, settings.test_samples, "test"),

@@ -209,6 +209,7 @@ def evaluate_batch(
             robot=robot,
             reference=_reference(robot_key, reference_key),
             impedance=spec.impedance,
+            streamed=extra_metrics is None,
         )
         worlds.append(world)
         controllers.append(controller)
