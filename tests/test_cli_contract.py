@@ -121,6 +121,9 @@ ROWS = [
     ("reproduce", ["--gallery", "{file}"], "is a file"),
     ("reproduce", ["--workers", "0"], "--workers must be at least 1, got 0"),
     ("reproduce", ["--batch", "0"], "--batch must be at least 1, got 0"),
+    ("reproduce", ["--kernel-spread", "Sandybridge"], "give --gallery (e.g. viz)"),
+    ("reproduce", ["--kernel-spread", ",", "--gallery", "{file}"], "names no OpenBLAS kernel"),
+    ("reproduce", ["--kernel-spread", "Nehalem", "--gallery", "{file}"], "has no paper_natural.md"),
     # robustness
     ("robustness", ["--controller", "pid"], "unknown controller 'pid'"),
     ("robustness", ["--samples", "0"], "--samples must be at least 1, got 0"),

@@ -10,6 +10,7 @@ import re
 import subprocess
 import sys
 import unicodedata
+import warnings
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -315,12 +316,21 @@ def test_study_tables_format_a_summary_and_a_safety_report():
 
 
 def test_a_fresh_paper_reproduction_equals_the_committed_one(tmp_path):
-    """The deterministic reproduction (seed 1), regenerated now, writes exactly the compact files
+    """The deterministic reproduction (seed 1), regenerated now, writes the compact files
     committed in viz/ (tables and metrics at 4 significant digits): numbers cannot drift from
-    the code. Fails with the diff; regenerate with `python scripts/reproduce_paper.py --out
-    results/paper --gallery viz && python scripts/sync_readme.py`."""
+    the code. In the numerical environment the committed files were made in (recorded in
+    viz/provenance.json: the processor's BLAS kernels, the libraries' versions), exactly. In
+    another, every line's text exactly (the verdicts) and every number within
+    REPRODUCTION_RTOL beyond its printed precision, with a warning naming what differs: the
+    last bits of the impedance design move with the BLAS kernels and a sliding-mode loop carries
+    them into the printed digits (exopin.reports.environment; `exopin reproduce
+    --kernel-spread` measures how far). Fails with the differences; regenerate with `python
+    scripts/reproduce_paper.py --out results/paper --gallery viz && python
+    scripts/sync_readme.py`."""
     import subprocess
     import sys
+
+    from exopin.reports.environment import differences, numerical_environment
 
     result = subprocess.run(
         [sys.executable, str(ROOT / "scripts" / "reproduce_paper.py"), "--out",
@@ -331,8 +341,71 @@ def test_a_fresh_paper_reproduction_equals_the_committed_one(tmp_path):
     assert result.returncode == 0, result.stderr[-2000:]
     from exopin.studies.paper import GALLERY_FILES
 
-    diffs = readme.compare_outputs(tmp_path / "gallery", ROOT / "viz", GALLERY_FILES)
-    assert diffs == [], "\n".join(diffs)
+    entry = readme.read_manifest(ROOT / "viz")["files"].get(GALLERY_FILES[0]) or {}
+    made = entry.get("provenance") or {}
+    changed = differences(made.get("environment"), numerical_environment())
+    if not changed:
+        diffs = readme.compare_outputs(tmp_path / "gallery", ROOT / "viz", GALLERY_FILES)
+        assert diffs == [], "\n".join(diffs)
+        return
+    text, numbers = readme.number_differences(tmp_path / "gallery", ROOT / "viz", GALLERY_FILES)
+    beyond = [
+        f"{where} ({value:.1%})" for value, where in numbers if value > readme.REPRODUCTION_RTOL
+    ]
+    assert text == [] and beyond == [], "\n".join(text + beyond)
+    warnings.warn(
+        f"viz/ was made in another numerical environment ({'; '.join(changed)}): the paper "
+        f"reproduction was compared within {readme.REPRODUCTION_RTOL:.0%} (largest difference "
+        f"{max((v for v, _ in numbers), default=0.0):.1%}), not bit for bit",
+        stacklevel=1,
+    )
+
+
+def test_numbers_are_compared_beyond_their_printed_precision(tmp_path):
+    fresh, committed = tmp_path / "fresh", tmp_path / "committed"
+    fresh.mkdir()
+    committed.mkdir()
+    (committed / "t.md").write_text("| A | 0.25, 140 | 1,400 runs |\n- **holds**: x 3.12e+03\n")
+    (fresh / "t.md").write_text("| A | 0.26, 133 | 1,500 runs |\n- **does not hold**: x 3.15e+03\n")
+    text, numbers = readme.number_differences(fresh, committed, ["t.md"])
+    # 0.25 -> 0.26 is one unit of the last digit: nothing beyond the printed precision
+    found = dict((where.split(": ", 1)[1], value) for value, where in numbers)
+    assert found == {"0.25 -> 0.26": 0.0, "140 -> 133": pytest.approx(6 / 140),
+                     "1,400 -> 1,500": pytest.approx(99 / 1500)}  # fmt: skip
+    # a changed verdict is text, whatever its numbers
+    assert len(text) == 1 and "t.md:2: the text differs" in text[0]
+    (fresh / "t.md").write_text("| A | 0.25, 140 | 1,400 runs |\n")
+    text, _ = readme.number_differences(fresh, committed, ["t.md"])
+    assert text == ["t.md: 1 lines, the committed file has 2"]
+    with pytest.raises(readme.ReadmeError, match="does not exist"):
+        readme.number_differences(fresh, committed, ["missing.md"])
+
+
+def test_the_numerical_environment_names_the_blas_kernels_in_use():
+    import os
+    import subprocess
+    import sys
+
+    from exopin.reports.environment import differences, numerical_environment
+
+    here = numerical_environment()
+    assert {"numpy", "scipy", "pin", "cvxpy", "clarabel", "blas", "cpu", "simd"} <= set(here)
+    assert differences(here, dict(here)) == []
+    assert differences(here, {**here, "blas": "other"}) == [f"blas: {here['blas']} -> other"]
+    assert differences(None, here) == ["the result records no numerical environment"]
+    import platform
+
+    if "openblas" not in here["blas"] or platform.machine() not in ("x86_64", "AMD64"):
+        pytest.skip(f"not OpenBLAS on x86-64 here ({here['blas']}, {platform.machine()})")
+    other = subprocess.run(
+        [sys.executable, "-c", "from exopin.reports.environment import numerical_environment "
+         "as e; print(e()['blas'])"],
+        env={**os.environ, "OPENBLAS_CORETYPE": "Sandybridge"}, capture_output=True, text=True,
+        check=True,
+    )  # fmt: skip
+    # the kernel OpenBLAS was told to use (every x86-64 processor with AVX can run it)
+    assert "Sandybridge" in other.stdout
+    assert other.stdout.strip() != here["blas"] or "Sandybridge" in here["blas"]
 
 
 def test_the_safety_report_tables_show_each_section():

@@ -129,6 +129,13 @@ def test_the_accumulator_refuses_ticks_out_of_order_or_not_on_block_boundaries()
         accumulator.result()
 
 
+def test_a_grid_whose_steady_ticks_are_not_its_last_is_refused():
+    # the steady window is read as the slice of a block from its first steady tick on
+    t = np.arange(2000)[::-1] * 0.001  # decreasing: t ≥ T holds for the first ticks
+    with pytest.raises(ValueError, match="must increase"):
+        MetricsAccumulator(t, 1.1, np.full(3, 40.0))
+
+
 def _config(**overrides):
     return load_config(None, {"scenario.duration": DURATION, **overrides})
 

@@ -8,9 +8,13 @@ both gaits and the numbers they rest on) and DIR/paper_metrics.json (every metri
 --gallery viz also into viz/, where they are committed (CI regenerates them and compares). Prints
 the verdict on each of the paper's claims.
 
+``--kernel-spread KERNELS --gallery viz`` measures instead how far those numbers move with the
+BLAS kernels of this machine (exopin.studies.reproducibility) and writes viz/kernel_spread.md.
+
 Examples:
     exopin reproduce --out results/paper --seed 1
     exopin reproduce --out results/paper --gallery viz   # then python scripts/sync_readme.py
+    exopin reproduce --kernel-spread Sandybridge,Nehalem,Prescott --gallery viz
 
 From a source checkout, ``python scripts/reproduce_paper.py ...`` takes the same options.
 """
@@ -55,6 +59,16 @@ def parser() -> argparse.ArgumentParser:
         p, 7, "controllers one closed loop advances together (7: one batch per trajectory; the "
         "results do not depend on it)"
     )  # fmt: skip
+    p.add_argument(
+        "--kernel-spread",
+        metavar="KERNELS",
+        type=common.not_empty,
+        help="a job of its own: reproduce again under each OpenBLAS kernel of this "
+        "comma-separated list (OPENBLAS_CORETYPE, e.g. Sandybridge,Nehalem,Prescott: kernels "
+        "this processor can run), each with the impedance design solved again, compare each "
+        "number with the --gallery folder's files (which it needs) and write "
+        "GALLERY/kernel_spread.md (default: none, the reproduction itself)",
+    )
     return p
 
 
@@ -74,9 +88,57 @@ def _check_outputs(args: argparse.Namespace) -> None:
             check_output_file(Path(folder) / name, option)
 
 
+def _kernel_spread(args: argparse.Namespace, argv: Sequence[str]) -> int:
+    """``exopin reproduce --kernel-spread``: each kernel's reproduction against the gallery's."""
+    from exopin.cli.common import check_output_file, write_text_atomic
+    from exopin.reports.environment import numerical_environment
+    from exopin.reports.readme import REPRODUCTION_RTOL, provenance, record_provenance
+    from exopin.studies.paper import GALLERY_FILES
+    from exopin.studies.reproducibility import SPREAD_FILE, kernel_spread, spread_markdown
+
+    if not args.gallery:
+        raise common.UsageError(
+            "--kernel-spread compares with the committed files: give --gallery (e.g. viz)"
+        )
+    kernels = [k.strip() for k in args.kernel_spread.split(",") if k.strip()]
+    if not kernels:
+        raise common.UsageError(
+            f"--kernel-spread {args.kernel_spread!r} names no OpenBLAS kernel: give them "
+            "comma-separated, e.g. Sandybridge,Nehalem,Prescott"
+        )
+    gallery = Path(args.gallery)
+    missing = [name for name in GALLERY_FILES if not (gallery / name).is_file()]
+    if missing:
+        raise common.UsageError(
+            f"{gallery} has no {missing[0]}: write it first (exopin reproduce --gallery {gallery})"
+        )
+    check_output_file(gallery / SPREAD_FILE, "--gallery")
+    options = [*(f"--config={c}" for c in args.config or ())]
+    options += [f"--seed={args.seed}"] if args.seed is not None else []
+    options += [f"--duration={args.duration}"] if args.duration is not None else []
+    rows = []
+    for kernel in kernels:
+        row = kernel_spread(kernel, gallery, options)
+        rows.append(row)
+        print(f"{kernel} ({row['blas']}): {row['numbers_differing']} numbers differ, at most "
+              f"{row['largest_relative_difference']:.2%} beyond the printed precision; "
+              f"{len(row['text_differences'])} lines of text differ")  # fmt: skip
+        for line in row["worst"] + row["text_differences"][:5]:
+            print(f"  {line}")
+    worst = max((row["largest_relative_difference"] for row in rows), default=0.0)
+    print(f"largest: {worst:.2%}; a check on another machine allows {REPRODUCTION_RTOL:.0%}")
+    origin = provenance(argv)
+    text = spread_markdown(rows, numerical_environment()["blas"], origin["command"])
+    write_text_atomic(gallery / SPREAD_FILE, text)
+    record_provenance(gallery, [SPREAD_FILE], origin)
+    return 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """``exopin reproduce``: the options, the outputs and the configuration are checked first."""
     args = parser().parse_args(argv)
+    if args.kernel_spread:
+        return _kernel_spread(args, sys.argv if argv is None else ["exopin", *argv])
     _check_outputs(args)
     from tqdm import tqdm
 
@@ -107,10 +169,15 @@ def main(argv: Sequence[str] | None = None) -> int:
             batch=args.batch,
             progress=lambda name: (bar.set_postfix_str(name), bar.update()),
         )
-    if args.gallery and not args.no_plots:  # Fig 4 is not compared by CI: its source is recorded
+    if args.gallery:
         from exopin.reports.readme import provenance, record_provenance
+        from exopin.studies.paper import GALLERY_FILES
 
-        record_provenance(args.gallery, ["fig4_observer.png"], provenance(sys.argv))
+        # The compact files are compared by CI, bit for bit where the numerical environment is
+        # the one recorded here (tests/test_readme.py); Fig 4 is not compared: its source is
+        # recorded.
+        names = list(GALLERY_FILES) + ([] if args.no_plots else ["fig4_observer.png"])
+        record_provenance(args.gallery, names, provenance(sys.argv))
     for trajectory in TRAJECTORIES:  # every safety stop, and what it does to the metrics
         results = json.loads((Path(args.out) / trajectory / "metrics.json").read_text())
         for line in stop_lines(results, label=trajectory):

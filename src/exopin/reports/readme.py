@@ -67,6 +67,7 @@ DOCUMENTS: dict[str, tuple[str, ...]] = {
         "viz/paper_second.md",
         "viz/table2.md",
         "viz/paper_verdicts.md",
+        "viz/kernel_spread.md",
     ),
     "docs/results/robustness.md": (
         "viz/robustness_natural.md",
@@ -102,6 +103,11 @@ MANIFEST = "provenance.json"
 REGENERATE = (
     ("paper_*", "python scripts/reproduce_paper.py --out results/paper --gallery viz"),
     ("table2.md", "python scripts/reproduce_paper.py --out results/paper --gallery viz"),
+    (
+        "kernel_spread.md",
+        "python scripts/reproduce_paper.py --kernel-spread Sandybridge,Nehalem,Prescott "
+        "--gallery viz",
+    ),
     ("family.*", "python scripts/robot_family.py --out viz"),
     (
         "robustness_*.md",
@@ -445,6 +451,67 @@ def compare_outputs(
     return diffs
 
 
+#: How far, relatively, a committed number of the paper reproduction may move on a machine whose
+#: numerical environment (:mod:`exopin.reports.environment`) differs from the one that made it,
+#: beyond its printed precision. Measured by ``exopin reproduce --kernel-spread``: 3.1 % across the
+#: OpenBLAS kernels of one machine (Sandybridge, Nehalem and Prescott against Haswell, 2026-12-25),
+#: and 5.6 % between the files made on two machines (2026-12-15 and 2026-12-25; the largest cells
+#: are ASTSM's with a fixed impedance and the peak torques); twice the largest.
+REPRODUCTION_RTOL = 0.12
+#: A number as the gallery prints it: 0.0285, -3, 6888, 3.12e+03, 1,400.
+NUMBER = re.compile(r"-?\d+(?:,\d{3})*(?:\.\d+)?(?:[eE][+-]?\d+)?")
+
+
+def _unit(token: str) -> float:
+    """One unit of the last printed digit of a number as printed (0.01 for "0.25")."""
+    mantissa, _, exponent = token.lower().partition("e")
+    decimals = len(mantissa.partition(".")[2])
+    return 10.0 ** (int(exponent or 0) - decimals)
+
+
+def number_differences(
+    fresh: str | Path, committed: str | Path, names: Sequence[str]
+) -> tuple[list[str], list[tuple[float, str]]]:
+    """Compare freshly generated files with the committed ones, number by number.
+
+    Each line of a fresh file must have the committed line's text around its numbers; each
+    number may differ. A number's difference counts beyond one unit of its last printed digit
+    (rounding to the printed precision can move the last digit of the smallest change).
+
+    Returns:
+        ``(text, numbers)``: one message per line whose text differs (or per file of another
+        length), and for every number that differs, its relative difference beyond the printed
+        precision, |a − b| minus the unit, over max(|a|, |b|), with where it is.
+
+    Raises:
+        ReadmeError: a file is missing from either folder.
+    """
+    text, numbers = [], []
+    for name in names:
+        new, old = Path(fresh) / name, Path(committed) / name
+        for path in (new, old):
+            if not path.is_file():
+                raise ReadmeError(f"{path} does not exist; {regenerate_hint(name)} writes it")
+        a = old.read_text(encoding="utf-8").splitlines()
+        b = new.read_text(encoding="utf-8").splitlines()
+        if len(a) != len(b):
+            text.append(f"{name}: {len(b)} lines, the committed file has {len(a)}")
+            continue
+        for i, (line_a, line_b) in enumerate(zip(a, b, strict=True), start=1):
+            if NUMBER.split(line_a) != NUMBER.split(line_b):
+                text.append(f"{name}:{i}: the text differs:\n  - {line_a}\n  + {line_b}")
+                continue
+            for x, y in zip(NUMBER.findall(line_a), NUMBER.findall(line_b), strict=True):
+                if x == y:
+                    continue
+                u, v = float(x.replace(",", "")), float(y.replace(",", ""))
+                scale = max(abs(u), abs(v))
+                # the unit itself, with a margin for its own rounding (0.26 − 0.25 > 0.01)
+                excess = max(abs(u - v) - max(_unit(x), _unit(y)) * (1.0 + 1e-9), 0.0)
+                numbers.append((excess / scale if scale else 0.0, f"{name}:{i}: {x} -> {y}"))
+    return text, numbers
+
+
 # -- provenance ------------------------------------------------------------------------------
 
 
@@ -471,9 +538,12 @@ def provenance(command: Sequence[str] | None = None) -> dict[str, Any]:
     Returns:
         ``{"commit": git rev-parse HEAD or None, "uncommitted_changes": whether src/exopin
         differs from that commit (None without git), "source": the SHA-256 of
-        :func:`exopin.studies.montecarlo.source_digest`, "exopin": the version, "command": ...}``.
+        :func:`exopin.studies.montecarlo.source_digest`, "exopin": the version, "environment":
+        :func:`exopin.reports.environment.numerical_environment` (what can move a result's last
+        bits), "command": ...}``.
     """
     import exopin
+    from exopin.reports.environment import numerical_environment
     from exopin.studies.montecarlo import source_digest
 
     commit = _git("rev-parse", "HEAD")
@@ -483,6 +553,7 @@ def provenance(command: Sequence[str] | None = None) -> dict[str, Any]:
         "uncommitted_changes": None if status is None else bool(status),
         "source": source_digest(),
         "exopin": exopin.__version__,
+        "environment": numerical_environment(),
     }
     if command is not None:
         argv = list(command)

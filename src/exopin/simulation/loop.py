@@ -130,6 +130,8 @@ def run(world: World, controller: Controller) -> RunLog:
 
 #: The signals every log holds, each (K, n).
 SIGNALS = ("q", "qd", "q_r", "qd_r", "tau", "tau_cmd", "tau_e", "z1", "z2", "z3")
+#: The signals the measures read (a study's loop keeps one block of these only).
+_MEASURED = tuple(key for key in METRIC_SIGNALS if key != "q_d")
 
 
 def run_batch(
@@ -282,9 +284,9 @@ class _Batch:
         each impedance group as ``(rows, part, logs)``; the passive joints' angles or None.
         """
         B, n, robot = self.B, self.robot.n, self.robot
-        log = {name: np.empty((K, B, n)) for name in SIGNALS}
         if not self.keep_logs:  # one block of the signals the measures read
-            return log, [], [], None
+            return {name: np.empty((K, B, n)) for name in _MEASURED}, [], [], None
+        log = {name: np.empty((K, B, n)) for name in SIGNALS}
         extra_logs = [
             (rows, name, np.empty((K, rows.stop - rows.start, n)), getter)
             for part, rows in self.parts
@@ -343,9 +345,10 @@ class _Batch:
                 MetricsAccumulator(w.t, w.period, w.robot.effort_limits) for w in self.worlds
             ]
         k0, flush = 0, (length - 1 if accumulators is not None else -1)  # the block's first, last
-        log_q, log_qd, log_qr, log_qdr = log["q"], log["qd"], log["q_r"], log["qd_r"]
+        log_q, log_qd, log_qr, log_z2 = log["q"], log["qd"], log["q_r"], log["z2"]
         log_tau, log_cmd, log_te = log["tau"], log["tau_cmd"], log["tau_e"]
-        log_z1, log_z2, log_z3 = log["z1"], log["z2"], log["z3"]
+        keep = self.keep_logs  # the signals no measure reads are logged only in a full log
+        log_qdr, log_z1, log_z3 = (log["qd_r"], log["z1"], log["z3"]) if keep else (None,) * 3
         m = Measurement(n, B)
         m_q, m_qd, m_qref, m_qdref, m_qddref = m.q, m.qd, m.q_ref, m.qd_ref, m.qdd_ref
         m_tau_e, m_tau_prev = m.tau_e, m.tau_prev
@@ -423,12 +426,13 @@ class _Batch:
             log_q[i] = q
             log_qd[i] = v
             log_qr[i] = m_qref
-            log_qdr[i] = m_qdref
             log_cmd[i] = tau_cmd
             log_te[i] = tau_e
-            log_z1[i] = z1
             log_z2[i] = z2
-            log_z3[i] = z3
+            if keep:
+                log_qdr[i] = m_qdref
+                log_z1[i] = z1
+                log_z3[i] = z3
             for _, _, array, getter in extra_logs:
                 array[i] = getter()
             if actuator is None:
@@ -450,7 +454,7 @@ class _Batch:
         """Feed the ticks ``[k0, k0 + m)`` of every run still going to its measures."""
         for b, accumulator in enumerate(accumulators):
             if outcome[b] is None:
-                signals = {key: log[key][:m, b] for key in METRIC_SIGNALS if key != "q_d"}
+                signals = {key: log[key][:m, b] for key in _MEASURED}
                 accumulator.add(k0, q_d=self.worlds[b].q_d[k0 : k0 + m], **signals)
 
     def _summaries(self, accumulators, outcome, wall: float) -> list:

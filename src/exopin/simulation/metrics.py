@@ -79,6 +79,9 @@ class MetricsAccumulator:
         t: the control grid [s], shape (K,).
         period: the gait period T [s] (steady: t ≥ T; all of a run shorter than two steady ticks).
         effort_limit: the joints' effort limits [N·m], shape (n,).
+
+    Raises:
+        ValueError: a grid whose steady ticks are not its last ones (t does not increase).
     """
 
     def __init__(self, t: np.ndarray, period: float, effort_limit: np.ndarray):
@@ -87,6 +90,11 @@ class MetricsAccumulator:
         if steady.sum() < 2:
             steady = np.ones_like(steady)  # a run shorter than one cycle: use all of it
         self.steady = steady
+        # The steady ticks are the run's last ones (t ≥ T on an increasing grid, or all of a
+        # short run): a block's steady rows are a slice of it, a view, not a copy.
+        self._first_steady = int(np.argmax(steady))
+        if not steady[self._first_steady :].all():
+            raise ValueError("the control grid t must increase")
         self.ticks = len(t)
         self.dt = float(t[1] - t[0]) if len(t) > 1 else float("nan")
         self.effort_limit = np.asarray(effort_limit, dtype=float)
@@ -130,9 +138,9 @@ class MetricsAccumulator:
         self._peaks[key] = value if key not in self._peaks else np.maximum(self._peaks[key], value)
 
     def _block(self, k0: int, x: dict[str, np.ndarray]) -> None:
-        steady = self.steady[k0 : k0 + len(x["q"])]
+        steady = slice(max(self._first_steady - k0, 0), None)  # empty before the steady part
         err = np.degrees(x["q"] - x["q_r"])
-        err_d = np.degrees(x["q"] - x["q_d"])[steady]
+        err_d = np.degrees(x["q"][steady] - x["q_d"][steady])
         abs_err = np.abs(err)
         self._sum("err2", np.square(err))
         self._peak("abs_err", abs_err)
@@ -151,7 +159,7 @@ class MetricsAccumulator:
         self._sum("tv", np.abs(np.diff(tau_steady, axis=0)))
         if len(tau_steady):
             self._last_tau = tau_steady[-1:].copy()
-        self._sum("observer2", np.square((x["z2"] - x["qd"])[steady]))
+        self._sum("observer2", np.square(x["z2"][steady] - x["qd"][steady]))
 
     def result(self) -> dict[str, list[float]]:
         """The measures (the keys of :data:`METRIC_KEYS`, one value per joint).

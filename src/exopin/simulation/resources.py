@@ -84,10 +84,12 @@ LONG_WORK_S = 600.0
 #: scripts/benchmark.py`` times B = 1 ... 256: the cost per run and tick falls steeply up to 32
 #: and little after (about 15 % from 32 to 64); the 1,400-run robustness study on 2 workers took
 #: 74.6 s with batches of 32 and 69.4 s with 64 (``exopin.studies.performance.study_throughput``,
-#: 2026-12-15, 2 cores). A study's run holds its inputs and one block of logs, not its whole log
-#: (:meth:`RunSize.memory_bytes` with ``streamed``: about 8 MB per 10 s run), and 64 would halve
-#: the longest study that fits the default memory bound on 2 workers (to runs of about 40 s); 32
-#: keeps it at about 85 s for 7 % more time.
+#: 2026-12-15, 2 cores), and on a slower 2-core machine on 2026-12-25 93.3 s with 32 against
+#: 91.2 and 88.9 s with 64 (a first run with 32, 109.8 s, shared the machine). A study's run
+#: holds its inputs and one block of logs, not its whole log (:meth:`RunSize.memory_bytes` with
+#: ``streamed``: about 8 MB per 10 s run), and 64 would halve the longest study that fits the
+#: default memory bound on 2 workers (to runs of about 40 s); 32 keeps it at about 85 s for 3 to
+#: 7 % more time.
 DEFAULT_BATCH = 32
 DEFAULT_MAX_MEMORY_GB = 4.0
 DEFAULT_MAX_HOURS = 24.0

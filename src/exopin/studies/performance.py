@@ -238,6 +238,134 @@ def batch_costs(
     }
 
 
+#: The stages of a tick that :func:`stage_costs` times in place, each exclusive of the others
+#: (the plant's ABA calls are not in its RK4 arithmetic, an impedance controller's inner law not
+#: in its impedance loop); ``loop`` is what the loop does itself: measurement, checks, logs.
+STAGES = (
+    "aba",
+    "rk4",
+    "impedance",
+    "law",
+    "observer",
+    "patient",
+    "supervisor",
+    "measures",
+    "loop",
+)
+
+
+def _timed(fn: Callable, key: str, totals: dict, calls: dict) -> Callable:
+    """``fn`` adding its wall time to ``totals[key]`` and its calls to ``calls[key]``."""
+    clock = time.perf_counter
+
+    def timed(*args, **kwargs):
+        start = clock()
+        out = fn(*args, **kwargs)
+        totals[key] += clock() - start
+        calls[key] += 1
+        return out
+
+    return timed
+
+
+def timed_batch(worlds: list, controllers: list, logs: bool = True) -> tuple:
+    """:func:`~exopin.simulation.loop.run_batch` with its stages timed.
+
+    Returns:
+        ``(total [s], seconds per stage, calls per stage, the runs' results)``; the results are
+        run_batch's, bit for bit (tested): the timers wrap the stages, they change none.
+    """
+    from exopin.simulation.loop import _Batch
+
+    batch = _Batch(worlds, controllers, logs)
+    keys = ("plant", "aba", "controller", "law", "observer", "patient", "supervisor", "measures")
+    totals = dict.fromkeys(keys, 0.0)
+    calls = dict.fromkeys(totals, 0)
+    # Instance attributes shadow the methods the loop looks up when it starts (and the plant and
+    # an impedance controller at every call), so the loop itself runs unchanged.
+    plant, controller = batch.plant, batch.controller
+    plant._aba = _timed(plant._aba, "aba", totals, calls)
+    plant.step = _timed(plant.step, "plant", totals, calls)
+    inner = getattr(controller, "inner", None)
+    if inner is not None:
+        inner.step = _timed(inner.step, "law", totals, calls)
+    controller.step = _timed(controller.step, "controller", totals, calls)
+    batch.observer.update = _timed(batch.observer.update, "observer", totals, calls)
+    batch.patient.torque_at = _timed(batch.patient.torque_at, "patient", totals, calls)
+    if batch.supervisor is not None:
+        batch.supervisor.step = _timed(batch.supervisor.step, "supervisor", totals, calls)
+    batch._feed = _timed(batch._feed, "measures", totals, calls)
+    start = time.perf_counter()
+    with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
+        results = batch.simulate()
+    return time.perf_counter() - start, totals, calls, results
+
+
+def stage_costs(
+    config: dict,
+    size: int,
+    duration: float = 2.0,
+    name: str = "imp-asmc",
+    repeats: int = 3,
+    logs: bool = True,
+) -> dict[str, Any]:
+    """Where a batch's tick goes: each stage of the loop timed in place [µs per world and tick].
+
+    ``size`` sampled worlds of the robustness study (as :func:`batch_costs` times them) run as
+    one batch whose stages are wrapped in timers (:data:`STAGES`): ``aba`` the plant's ABA calls,
+    ``rk4`` the rest of its step (the RK4 arithmetic, saturation), ``impedance`` the impedance
+    loop around the inner law (with the motion limits of θ_r), ``law`` the control law (all of
+    it for a controller without impedance), ``observer``, ``patient``, ``supervisor``,
+    ``measures`` (only with ``logs=False``, a study's mode) and ``loop``: the rest of the
+    loop's time, its own work (the measurement, the checks, the logs), as timed.
+
+    Returns:
+        ``{"size", "ticks", "stages_us": {stage: µs}, "timed_us", "plain_us", "calls"}``: the
+        repeat with the smallest timed total; ``timed_us`` is its total per world and tick and
+        ``plain_us`` the same batch without timers (the smallest of ``repeats``), so that the
+        timers' own cost shows.
+    """
+    from exopin.simulation.loop import run_batch
+
+    config = {**config, "scenario": {**config["scenario"], "duration": duration}}
+    worlds, controllers = sampled_worlds(config, size, name)
+    run_batch(worlds, controllers, logs=logs)  # warm-up
+    ticks = len(worlds[0].t)
+    best = None
+    plain = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        run_batch(worlds, controllers, logs=logs)
+        plain.append(time.perf_counter() - start)
+        timed = timed_batch(worlds, controllers, logs)
+        if best is None or timed[0] < best[0]:
+            best = timed
+    total, totals, calls, _ = best
+    scale = 1e6 / (ticks * size)
+    law = totals["law"] if calls["law"] else totals["controller"]  # no impedance: all of it
+    stages = {
+        "aba": totals["aba"],
+        "rk4": totals["plant"] - totals["aba"],
+        "impedance": totals["controller"] - law,
+        "law": law,
+        "observer": totals["observer"],
+        "patient": totals["patient"],
+        "supervisor": totals["supervisor"],
+        "measures": totals["measures"],
+    }
+    stages["loop"] = total - sum(stages.values())
+    return {
+        "size": size,
+        "ticks": ticks,
+        "controller": name,
+        "logs": logs,
+        "stages_us": {key: scale * stages[key] for key in STAGES},
+        "timed_us": scale * total,
+        "plain_us": scale * min(plain),
+        "calls": calls,
+    }
+
+
 def plant_call_costs(config: dict, batch: int = 64, calls: int = 200) -> dict[str, float]:
     """µs per ABA of B different sampled plants, three ways.
 
@@ -338,6 +466,94 @@ def _verdict(value: float | None, bound: float) -> str:
     return "met" if value <= bound else f"**missed** ({value / bound:.1f}× the bound)"
 
 
+#: How :func:`performance_markdown` names the stages of :data:`STAGES`.
+STAGE_LABELS = {
+    "aba": "plant: ABA, four calls per tick (one per stack of runs)",
+    "rk4": "plant: RK4 arithmetic and saturation",
+    "impedance": "impedance loop (ξ, θ_r and its motion limits)",
+    "law": "control law (ASMC inside IMP-ASMC)",
+    "observer": "extended state observer",
+    "patient": "patient (interaction torque)",
+    "supervisor": "safety supervisor",
+    "measures": "measures (a study's, fed block by block)",
+    "loop": "the loop's own work (measurement, checks, logs)",
+}
+
+
+def _stage_lines(stages: Mapping, tick: float, targets: Mapping[str, float]) -> list[str]:
+    """The table of :func:`stage_costs` at B = 1 and 64, and what the targets leave the stages."""
+    one, many = stages.get(1) or stages.get("1"), stages.get(64) or stages.get("64")
+    if not (one and many):
+        return []
+    bare_us = 1e6 * tick
+    a, b = one["stages_us"], many["stages_us"]
+
+    def cell(us: float) -> str:
+        return f"{us:.2f} µs = {us / bare_us:.3f}×"
+
+    lines = [
+        "",
+        "Where a tick goes: each stage of IMP-ASMC's loop timed in place "
+        "(`exopin.studies.performance.stage_costs`, the same sampled worlds, with full logs), in "
+        "µs per world and tick and as a multiple of the bare loop's tick:",
+        "",
+        "| stage | B = 1 | B = 64 |",
+        "|---|---|---|",
+    ]
+    for key in STAGES:
+        if a[key] or b[key]:
+            lines.append(f"| {STAGE_LABELS[key]} | {cell(a[key])} | {cell(b[key])} |")
+    lines.append(
+        f"| total, timed (without the timers: {one['plain_us']:.1f} and {many['plain_us']:.2f} "
+        f"µs) | {cell(one['timed_us'])} | {cell(many['timed_us'])} |"
+    )
+    plant1, plant64 = a["aba"] + a["rk4"], b["aba"] + b["rk4"]
+    other1, other64 = one["timed_us"] - plant1, many["timed_us"] - plant64
+    left64 = targets["batch64"] * bare_us - plant64
+    left1 = targets["single"] * bare_us - plant1
+    lines += [
+        "",
+        f"At B = 64 the plant alone costs {plant64:.2f} µs = {plant64 / bare_us:.3f}× the bare "
+        f"tick: the {targets['batch64']:g}× target leaves "
+        + (
+            f"{left64:.2f} µs for every other stage, which cost {other64:.2f} µs"
+            if left64 > 0
+            else "nothing for the other stages"
+        )
+        + f". At B = 1 the plant costs {plant1:.1f} µs = {plant1 / bare_us:.2f}× and the "
+        f"other stages {other1:.1f} µs = {other1 / bare_us:.2f}×: the {targets['single']:g}× "
+        f"target leaves them {left1:.1f} µs.",
+    ]
+    calls = stages.get("numpy_call_us")
+    if calls:
+        small, large = calls["(3,)"], calls["(64, 3)"]
+        lines[-1] += (
+            f" Each stage is a sequence of numpy calls; one (`np.add` into a buffer) costs "
+            f"{small:.2f} µs on a (3,) array and {large:.2f} µs on a (64, 3) one, so the targets "
+            f"leave the stages other than the plant about {max(left1, 0.0) / small:.0f} such "
+            f"calls a tick at B = 1 and {max(left64, 0.0) * 64 / large:.0f} at B = 64."
+        )
+    return lines
+
+
+def numpy_call_us(repeats: int = 5, calls: int = 20000) -> dict[str, float]:
+    """The cost [µs] of one small numpy call, ``np.add(a, b, out=c)``, on (3,) and (64, 3) arrays.
+
+    What each of a tick's numpy operations costs at least: for arrays this small it is the call,
+    not the arithmetic.
+    """
+    out = {}
+    for label, shape in (("(3,)", (3,)), ("(64, 3)", (64, 3))):
+        a, b, c = np.ones(shape), np.ones(shape), np.empty(shape)
+
+        def many(a=a, b=b, c=c):
+            for _ in range(calls):
+                np.add(a, b, out=c)
+
+        out[label] = 1e6 * min_time(many, repeats) / calls
+    return out
+
+
 def performance_markdown(
     result: Mapping[str, Any], targets: Mapping[str, float], command: str
 ) -> str:
@@ -351,7 +567,11 @@ def performance_markdown(
     tuning = result.get("tuning")
     load = result["machine"]
     lines = [
-        f"Measured by `{command}` (Python {load['python']}, {load['cpus']} CPUs; load average "
+        f"Measured by `{command}` (Python {load['python']}"
+        + (f", NumPy {load['numpy']}, Pinocchio {load['pinocchio']}" if "numpy" in load else "")
+        + f", {load['cpus']} CPUs"
+        + (f", {load['processor']}" if load.get("processor") else "")
+        + "; load average "
         f"{load['load_average_at_start'][0]:.2f} at the start, "
         f"{load['load_average_at_end'][0]:.2f} at the end). Ratios are against the bare loop "
         f"(Pinocchio ABA + RK4 at 1 ms under PD plus gravity, "
@@ -396,7 +616,6 @@ def performance_markdown(
     aba = result["aba_us"]
     tick = batch["bare"] / 1000.0  # s per tick of the bare loop
     floor = 4 * aba["stacked_aba_us"] * 1e-6 / tick
-    at64 = batch["per_world"].get(64, batch["per_world"].get("64"))
     lines += [
         "",
         "The plant sets a floor for a batch: four ABA calls per run and tick (RK4). The batched "
@@ -407,31 +626,7 @@ def performance_markdown(
         f"{4 * aba['stacked_aba_us']:.1f} µs = {floor:.2f}× the bare loop's tick (which makes "
         "the same four calls on one model plus its PD law).",
     ]
-    if at64 is not None:
-        rest = at64 / 1000.0 - 4 * aba["stacked_aba_us"] * 1e-6
-        lines.append("")
-        lines.append(
-            f"At B = 64 a world's tick costs {1e6 * at64 / 1000.0:.1f} µs: "
-            f"{4 * aba['stacked_aba_us']:.1f} µs of ABA and {1e6 * rest:.1f} µs "
-            f"({rest / tick:.2f}× the bare tick) for everything else (RK4 arithmetic, the "
-            "observer, the impedance loop, ASMC, the patient, the supervisor, logging), each a "
-            "numpy call on (64, 3) arrays."
-        )
-    steps = result.get("step_us", {})
-    if {"imp-asmc", "asmc", "observer", "patient"} <= set(steps):
-        bare_us = 1e6 * tick
-        stages = bare_us + steps["imp-asmc"] + steps["observer"] + steps["patient"]
-        lines += [
-            "",
-            "The single run: timed alone (`step_us` of the JSON), the stages of one IMP-ASMC tick "
-            f"add up to {stages:.1f} µs = {stages / bare_us:.2f}× the bare tick before any of the "
-            "loop's own work (measurement, supervisor, actuator, logging): the bare loop's tick "
-            f"(the plant and a PD law) {bare_us:.1f} µs, the IMP-ASMC step "
-            f"{steps['imp-asmc']:.1f} µs (ASMC alone {steps['asmc']:.1f}), the observer "
-            f"{steps['observer']:.1f} µs and the patient {steps['patient']:.1f} µs. A bound of "
-            f"{targets['single']:g}× on the single run is then a bound on the cost of the "
-            "control law itself, which numpy's per-call cost on 3-vectors sets, not the loop.",
-        ]
+    lines += _stage_lines(result.get("stages", {}), tick, targets)
     lines += [
         "",
         "`pinocchio.abaInParallel` takes one model per thread, not per column, so it cannot "
@@ -455,11 +650,21 @@ def default_config() -> dict:
 
 
 def machine() -> dict[str, Any]:
-    """The machine a benchmark runs on: Python, CPUs, processor, the load average now."""
+    """The machine a benchmark runs on: Python, NumPy, Pinocchio, CPUs, processor, load now.
+
+    Ratios to the bare loop move from one machine (or library version) to another: the bare
+    loop's tick is itself numpy calls and Pinocchio calls.
+    """
+    from exopin.reports.environment import numerical_environment
+
+    environment = numerical_environment()
     return {
         "python": platform.python_version(),
+        "numpy": np.__version__,
+        "pinocchio": pin.__version__,
         "cpus": os.cpu_count(),
-        "processor": platform.processor() or platform.machine(),
+        "processor": environment["cpu"],
+        "environment": environment,
         "load_average_at_start": list(os.getloadavg()),
     }
 
@@ -509,7 +714,8 @@ def run_benchmark(
         emit: where the lines go.
 
     Returns:
-        ``{"machine", "targets", "step_us", "loop_s_per_simulated_s", "batch", "aba_us"}`` and,
+        ``{"machine", "targets", "step_us", "loop_s_per_simulated_s", "batch", "stages",
+        "aba_us"}`` and,
         unless ``quick``, ``"study"``, ``"study_samples"``, ``"tuning"``, ``"impedance_design"``,
         ``"paper_reproduction_s"``.
     """
@@ -536,6 +742,14 @@ def run_benchmark(
         "bytes_per_run_and_simulated_s", "streamed_bytes_per_run_and_simulated_s"))  # fmt: skip
     emit(f"  memory per run of a batch: {full:.2f} MB per simulated second with full logs, "
          f"{streamed:.2f} MB with the measures only")  # fmt: skip
+    stages: dict[Any, Any] = {size: stage_costs(config, size) for size in (1, 64)}
+    stages["numpy_call_us"] = numpy_call_us()
+    result["stages"] = stages
+    emit("\nwhere a tick goes, IMP-ASMC, stages timed in place [µs per world and tick]")
+    emit(f"  {'stage':<12s} {'B = 1':>9s} {'B = 64':>9s}")
+    for key in STAGES:
+        emit(f"  {key:<12s} {stages[1]['stages_us'][key]:9.2f} {stages[64]['stages_us'][key]:9.3f}")
+    emit(f"  {'total':<12s} {stages[1]['timed_us']:9.2f} {stages[64]['timed_us']:9.3f}")
     plant = plant_call_costs(config)
     result["aba_us"] = plant
     emit("\none ABA of 64 different sampled plants [µs per plant]")

@@ -190,6 +190,9 @@ def evaluate_batch(
 
     _limit_blas_threads()
     specs = list(specs)
+    # Only the measures are kept (the loop feeds them block by block and keeps no full log),
+    # unless an extra measure needs the log.
+    keep_logs = extra_metrics is not None
     worlds, controllers = [], []
     for spec in specs:
         config = spec.config
@@ -209,14 +212,12 @@ def evaluate_batch(
             robot=robot,
             reference=_reference(robot_key, reference_key),
             impedance=spec.impedance,
-            streamed=extra_metrics is None,
+            streamed=not keep_logs,
         )
         worlds.append(world)
         controllers.append(controller)
     start = time.perf_counter()
-    # Only the measures are kept: the loop feeds them block by block and keeps no full log,
-    # unless an extra measure needs the log.
-    outcomes = run_batch(worlds, controllers, logs=extra_metrics is not None)
+    outcomes = run_batch(worlds, controllers, logs=keep_logs)
     wall = (time.perf_counter() - start) / len(specs)
     results = []
     for spec, world, outcome in zip(specs, worlds, outcomes, strict=True):
@@ -244,9 +245,9 @@ def evaluate_batch(
                 diverged=False,
                 diverged_at=None,
                 metrics=(
-                    outcome.metrics
-                    if extra_metrics is None
-                    else {**compute_metrics(outcome), **extra_metrics(outcome)}
+                    {**compute_metrics(outcome), **extra_metrics(outcome)}
+                    if keep_logs
+                    else outcome.metrics
                 ),
                 stop=str(stops[0]["kind"]) if stops else None,
                 stopped_at=float(stops[0]["time"]) if stops else None,
