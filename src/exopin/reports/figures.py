@@ -9,6 +9,7 @@ controller.
 
 from __future__ import annotations
 
+import io
 from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import Executor, Future
 from pathlib import Path
@@ -22,6 +23,9 @@ import numpy as np  # noqa: E402
 
 from exopin.cli.common import atomic_path  # noqa: E402
 from exopin.simulation.log import RunLog  # noqa: E402
+
+#: The resolution of every saved figure [dots per inch].
+FIGURE_DPI = 110
 
 COLORS = {
     "imp-asmc": "tab:blue",
@@ -229,6 +233,21 @@ def write_observer_start(
     Returns:
         ``path``.
     """
+    png = observer_start_png(config, offset, window)
+    with atomic_path(path) as tmp:
+        tmp.write_bytes(png)
+    return Path(path)
+
+
+def observer_start_png(
+    config: Mapping[str, Any],
+    offset: float = OBSERVER_START_OFFSET,
+    window: float = OBSERVER_START_WINDOW,
+) -> bytes:
+    """The PNG of :func:`write_observer_start`, in memory (what a worker sends back).
+
+    A worker that is stopped while it draws then leaves no file behind: the caller writes it.
+    """
     log, warm, omega0 = observer_start_runs(config, offset, window)
     trajectory = config["scenario"]["trajectory"]
     bandwidth = f"{omega0[0]:g}" if np.all(omega0 == omega0[0]) else _fmt_list(omega0)
@@ -237,8 +256,11 @@ def write_observer_start(
         f"θ̇(0), {log.controller.upper()} ({trajectory} gait, first {window:g} s, "
         f"ω0 = {bandwidth} rad/s)"
     )
-    save_figure(observer_start_figure(log, warm, omega0, title), path)
-    return Path(path)
+    fig = observer_start_figure(log, warm, omega0, title)
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=FIGURE_DPI)
+    plt.close(fig)
+    return buffer.getvalue()
 
 
 def torque_figure(log: RunLog, title: str):
@@ -294,7 +316,7 @@ def interaction_figure(logs: Mapping[str, RunLog], pairs: Sequence[tuple[str, st
 def save_figure(fig, path: str | Path) -> None:
     """Save a figure as PNG atomically and close it."""
     with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=110)
+        fig.savefig(tmp, dpi=FIGURE_DPI)
     plt.close(fig)
 
 

@@ -2,11 +2,11 @@
 
 :func:`run_comparison` runs one comparison; :func:`submit_comparison` starts one in a pool of
 :func:`worker_pool` that other work shares (``scripts/simulate.py`` draws its figures there,
-``scripts/reproduce_paper.py`` runs its two trajectories there). Each controller runs in its own
-process (the runs are independent and each rebuilds the same world from the same seed, so the
-results do not depend on the number of workers), and the outputs are written atomically into one
-directory: ``metrics.json``, one ``NAME.npz`` log per controller, the figures as PNG and the
-comparison table as Markdown.
+``scripts/reproduce_paper.py`` runs its two trajectories there). The controllers run in batches
+of the closed loop (``--batch``, by default all in one), each batch in a worker that rebuilds the
+same world from the same seed, so the results do not depend on the batches or the workers; the
+outputs are written atomically into one directory: ``metrics.json``, one ``NAME.npz`` log per
+controller, the figures as PNG and the comparison table as Markdown.
 
 A safety stop is reported everywhere a result is shown: in ``metrics.json`` (each controller's
 ``events``, ``stopped_at_s`` and ``metrics_before_stop``), as a ``†`` on the controller's rows of
@@ -404,7 +404,7 @@ def write_outputs(
 ) -> list[Path]:
     """Write ``metrics.json``, the logs, the table and (optionally) the figures; return paths.
 
-    With a ``pool``, the logs are compressed and the figures drawn in its workers.
+    With a ``pool``, the figures are drawn in its workers.
 
     The set is written as one unit. Every file is first written (each atomically) into a staging
     folder beside ``out_dir`` (``.NAME.incoming-PID-XXXX``); a failure or a kill while writing,
@@ -432,18 +432,14 @@ def write_outputs(
     check_output_dir(out, create=False)
     stage = _staging_dir(out)
     try:
-        logs = [stage / f"{name}.npz" for name in comparison.logs]
-        saving = []
-        for path, log in zip(logs, comparison.logs.values(), strict=True):
-            if pool is None:
-                log.save(path)
-            else:
-                saving.append(pool.submit(log.save, path))
         drawing = []
-        if plots:
+        if plots:  # the workers draw while this process writes the rest
             drawing = figures.submit_figures(
                 comparison.logs, stage, comparison.scenario["trajectory"], pool
             )
+        logs = [stage / f"{name}.npz" for name in comparison.logs]
+        for path, log in zip(logs, comparison.logs.values(), strict=True):
+            log.save(path)  # milliseconds each: sending a log to a worker would cost more
         metrics, table = stage / "metrics.json", stage / "table.md"
         results = comparison.to_json()
         write_text_atomic(metrics, json.dumps(results, indent=2) + "\n")
@@ -459,8 +455,6 @@ def write_outputs(
         if notes:  # under the tables: which runs were stopped, and what their numbers then mean
             text += "\n**Safety stops**\n\n" + "".join(f"- {note}\n" for note in notes)
         write_text_atomic(table, text)
-        for future in saving:
-            future.result()
         staged = [*logs, metrics, table, *figures.wait_figures(drawing)]
         names = [p.name for p in staged]
         _commit(stage, out, names)

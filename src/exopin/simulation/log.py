@@ -72,7 +72,12 @@ class RunLog:
         return self.t >= self.period
 
     def save(self, path: str | Path) -> None:
-        """Write the log as a compressed ``.npz`` (atomically)."""
+        """Write the log as an ``.npz`` (atomically).
+
+        Not compressed: zlib shrinks a log of floating-point signals by a fifth only, and takes
+        twenty times as long as the write (0.17 s against 7 ms for a 10 s run); a reproduction
+        writes fourteen of them.
+        """
         arrays = {
             f.name: getattr(self, f.name)
             for f in fields(self)
@@ -84,7 +89,7 @@ class RunLog:
         for key, value in self.extra.items():
             arrays[f"extra_{key}"] = value
         with atomic_path(path) as tmp:
-            np.savez_compressed(tmp, **arrays)
+            np.savez(tmp, **arrays)
 
     @classmethod
     def load(cls, path: str | Path) -> RunLog:

@@ -13,7 +13,7 @@ import numpy as np
 
 from exopin.cli.common import atomic_path, write_text_atomic
 from exopin.errors import ConfigError
-from exopin.reports.figures import markdown_table, write_observer_start
+from exopin.reports.figures import markdown_table, observer_start_png
 from exopin.reports.verdicts import judge
 from exopin.scenario import CONTROLLER_NAMES
 from exopin.simulation.comparison import (
@@ -86,8 +86,9 @@ def reproduce(
     The runs go in batches of ``batch`` controllers of one trajectory (default: one batch of all
     seven per trajectory, one per worker); the results do not depend on it.
 
-    The fourteen runs, the figures and the log files share one pool of ``workers`` processes
-    (default one per core): the second trajectory's runs start as soon as a worker is free.
+    The fourteen runs and the figures share one pool of ``workers`` processes (default one per
+    core): both trajectories' batches run at once, then the workers draw every figure, Fig 4's
+    own two short runs included, while this process writes the logs and tables.
 
     Besides each trajectory's folder and ``report.md``, writes the compact outputs
     :data:`GALLERY_FILES` into ``out_dir`` (and, if given, into ``gallery``): the README's table
@@ -112,12 +113,17 @@ def reproduce(
             t: submit_comparison(c, CONTROLLER_NAMES, pool=pool, batch=batch)
             for t, c in configs.items()
         }
-        comparisons = {}
-        for trajectory, started in pending.items():
-            comparisons[trajectory] = started.result(progress)
-            write_outputs(comparisons[trajectory], out / trajectory, plots=plots, pool=pool)
-    if plots:  # the paper's Fig 4: the observer's estimate converging from a start away from θ̇
-        write_observer_start(configs[TRAJECTORIES[0]], out / "fig4_observer.png")
+        comparisons = {t: started.result(progress) for t, started in pending.items()}
+        # The paper's Fig 4, the observer's estimate converging from a start away from θ̇: drawn
+        # by a worker while the others draw the figures of each trajectory; written here.
+        start = configs[TRAJECTORIES[0]]
+        fig4 = pool.submit(observer_start_png, start) if plots and pool is not None else None
+        for trajectory, comparison in comparisons.items():
+            write_outputs(comparison, out / trajectory, plots=plots, pool=pool)
+        if plots:
+            png = observer_start_png(start) if fig4 is None else fig4.result()
+            with atomic_path(out / "fig4_observer.png") as tmp:
+                tmp.write_bytes(png)
     for trajectory, comparison in comparisons.items():
         cfg = configs[trajectory]
         joints = comparison.scenario["joint_names"]
