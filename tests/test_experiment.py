@@ -57,6 +57,44 @@ def test_outputs_written_through_a_pool_are_the_same_files(tmp_path, comparison)
     assert sorted(p.name for p in (tmp_path / "pool").iterdir()) == names  # no temporary left
 
 
+def test_a_written_log_reads_back_exactly(tmp_path, comparison):
+    from dataclasses import fields
+
+    log = comparison.logs["imp-asmc"]
+    log.save(tmp_path / "log.npz")
+    back = RunLog.load(tmp_path / "log.npz")
+    for f in fields(RunLog):
+        a, b = getattr(log, f.name), getattr(back, f.name)
+        if f.name == "extra":
+            assert a.keys() == b.keys() and all(np.array_equal(a[k], b[k]) for k in a)
+        elif isinstance(a, np.ndarray):
+            assert a.dtype == b.dtype and np.array_equal(a, b), f.name
+        else:
+            assert a == b or list(a) == list(b), f.name
+
+
+def test_the_reproduction_draws_fig4_in_a_worker_as_this_process_draws_it(tmp_path):
+    """Fig 4 is drawn by a worker and written by the main process: the same bytes, no temp."""
+    import copy
+
+    from exopin.io.config import PAPER_LAW_CONFIG
+    from exopin.reports.figures import write_observer_start
+    from exopin.studies.paper import TRAJECTORIES, reproduce
+
+    config = load_config([PAPER_LAW_CONFIG], {"scenario.duration": 1.2})
+    out = tmp_path / "paper"
+    reproduce(config, out, plots=True, workers=2)
+    natural = copy.deepcopy(config)
+    natural["scenario"]["trajectory"] = TRAJECTORIES[0]
+    here = write_observer_start(natural, tmp_path / "here.png")
+    assert (out / "fig4_observer.png").read_bytes() == here.read_bytes()
+    assert not [p.name for p in out.rglob(".*")]  # no temporary or staging file left
+    for trajectory in TRAJECTORIES:
+        assert {"imp-asmc.npz", "metrics.json", "table.md"} <= {
+            p.name for p in (out / trajectory).iterdir()
+        }
+
+
 class RecordingPool:
     """An executor that only records what is submitted to it."""
 
