@@ -12,7 +12,7 @@ def _result(per_world_64=0.004, single_ratio=3.0, stacked=0.5):
     per_world = {1: 0.06, 64: per_world_64}
     return {
         "machine": {
-            "python": "3.x",
+            "environment": {"python": "3.x"},
             "cpus": 2,
             "load_average_at_start": [0.0] * 3,
             "load_average_at_end": [0.0] * 3,
@@ -82,7 +82,7 @@ def test_a_plant_beyond_the_target_leaves_the_other_stages_nothing():
 
 def test_the_machine_and_its_libraries_are_named():
     result = _result()
-    result["machine"] |= {"numpy": "9.9", "pinocchio": "8.8", "processor": "Some CPU"}
+    result["machine"]["environment"] |= {"numpy": "9.9", "pin": "8.8", "cpu": "Some CPU"}
     text = performance_markdown(result, TARGETS, "exopin benchmark")
     assert "(Python 3.x, NumPy 9.9, Pinocchio 8.8, 2 CPUs, Some CPU; load average" in text
 

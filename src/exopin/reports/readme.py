@@ -423,6 +423,15 @@ def _require(text: str, path: Path, required: Sequence[str]) -> None:
         )
 
 
+def _pair(fresh: str | Path, committed: str | Path, name: str) -> tuple[Path, Path]:
+    """The committed and the fresh file ``name`` (ReadmeError if either is missing)."""
+    old, new = Path(committed) / name, Path(fresh) / name
+    for path in (new, old):
+        if not path.is_file():
+            raise ReadmeError(f"{path} does not exist; {regenerate_hint(name)} writes it")
+    return old, new
+
+
 def compare_outputs(
     fresh: str | Path, committed: str | Path, names: Sequence[str], context: int = 40
 ) -> list[str]:
@@ -439,10 +448,7 @@ def compare_outputs(
     """
     diffs = []
     for name in names:
-        new, old = Path(fresh) / name, Path(committed) / name
-        for path in (new, old):
-            if not path.is_file():
-                raise ReadmeError(f"{path} does not exist; {regenerate_hint(name)} writes it")
+        old, new = _pair(fresh, committed, name)
         a = old.read_text(encoding="utf-8").splitlines(keepends=True)
         b = new.read_text(encoding="utf-8").splitlines(keepends=True)
         if a != b:
@@ -488,10 +494,7 @@ def number_differences(
     """
     text, numbers = [], []
     for name in names:
-        new, old = Path(fresh) / name, Path(committed) / name
-        for path in (new, old):
-            if not path.is_file():
-                raise ReadmeError(f"{path} does not exist; {regenerate_hint(name)} writes it")
+        old, new = _pair(fresh, committed, name)
         a = old.read_text(encoding="utf-8").splitlines()
         b = new.read_text(encoding="utf-8").splitlines()
         if len(a) != len(b):

@@ -12,7 +12,6 @@ reported, never asserted in a test.
 from __future__ import annotations
 
 import os
-import platform
 import statistics
 import subprocess
 import sys
@@ -566,12 +565,13 @@ def performance_markdown(
     paper = result.get("paper_reproduction_s")
     tuning = result.get("tuning")
     load = result["machine"]
+    env = load["environment"]
+    named = [f"Python {env['python']}"]
+    named += [f"{label} {env[key]}" for key, label in (("numpy", "NumPy"), ("pin", "Pinocchio"))
+              if key in env]  # fmt: skip
+    named += [f"{load['cpus']} CPUs"] + ([env["cpu"]] if env.get("cpu") else [])
     lines = [
-        f"Measured by `{command}` (Python {load['python']}"
-        + (f", NumPy {load['numpy']}, Pinocchio {load['pinocchio']}" if "numpy" in load else "")
-        + f", {load['cpus']} CPUs"
-        + (f", {load['processor']}" if load.get("processor") else "")
-        + "; load average "
+        f"Measured by `{command}` ({', '.join(named)}; load average "
         f"{load['load_average_at_start'][0]:.2f} at the start, "
         f"{load['load_average_at_end'][0]:.2f} at the end). Ratios are against the bare loop "
         f"(Pinocchio ABA + RK4 at 1 ms under PD plus gravity, "
@@ -650,21 +650,18 @@ def default_config() -> dict:
 
 
 def machine() -> dict[str, Any]:
-    """The machine a benchmark runs on: Python, NumPy, Pinocchio, CPUs, processor, load now.
+    """The machine a benchmark runs on: CPUs, the numerical environment, the load average now.
 
     Ratios to the bare loop move from one machine (or library version) to another: the bare
-    loop's tick is itself numpy calls and Pinocchio calls.
+    loop's tick is itself numpy calls and Pinocchio calls. The environment
+    (:func:`exopin.reports.environment.numerical_environment`) names the processor and the
+    versions of Python, NumPy and Pinocchio.
     """
     from exopin.reports.environment import numerical_environment
 
-    environment = numerical_environment()
     return {
-        "python": platform.python_version(),
-        "numpy": np.__version__,
-        "pinocchio": pin.__version__,
         "cpus": os.cpu_count(),
-        "processor": environment["cpu"],
-        "environment": environment,
+        "environment": numerical_environment(),
         "load_average_at_start": list(os.getloadavg()),
     }
 
