@@ -388,6 +388,54 @@ def test_a_new_set_replaces_the_previous_one_and_nothing_else(tmp_path, comparis
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
 
 
+def test_sets_written_together_are_the_sets_written_one_by_one(tmp_path, comparisons):
+    from concurrent.futures import ProcessPoolExecutor
+
+    from exopin.simulation.comparison import write_output_sets, write_outputs
+
+    previous, new = comparisons
+    alone = [
+        write_outputs(c, tmp_path / "alone" / k, plots=True)
+        for k, c in (("a", previous), ("b", new))
+    ]
+    with ProcessPoolExecutor(max_workers=2) as pool:
+        sets = [(previous, tmp_path / "together" / "a"), (new, tmp_path / "together" / "b")]
+        together = write_output_sets(sets, plots=True, pool=pool)
+    for one, both in zip(alone, together, strict=True):
+        assert [p.name for p in one] == [p.name for p in both]
+        assert any(p.name.startswith("fig") for p in both)
+        for a, b in zip(one, both, strict=True):  # the same bytes: logs, tables and figures
+            assert a.read_bytes() == b.read_bytes(), b
+    for folder in ("alone", "together"):
+        assert sorted(p.name for p in (tmp_path / folder).iterdir()) == ["a", "b"]
+
+
+def test_a_failure_in_the_second_set_leaves_it_untouched_and_no_staging_folder(
+    tmp_path, monkeypatch, comparisons
+):
+    from exopin.simulation import comparison as experiment
+
+    previous, new = comparisons
+    first, second = tmp_path / "first", tmp_path / "second"
+    experiment.write_outputs(new, second, plots=False)
+    before = snapshot(second)
+    real, calls = experiment._stage_outputs, []
+
+    def failing(*args):  # the second set's tables fail after the first set is staged
+        calls.append(args)
+        if len(calls) == 2:
+            raise OSError(28, "No space left on device")
+        return real(*args)
+
+    monkeypatch.setattr(experiment, "_stage_outputs", failing)
+    with pytest.raises(OSError, match="No space"):
+        experiment.write_output_sets([(previous, first), (previous, second)], plots=False)
+    assert len(calls) == 2
+    assert not first.exists()  # staged, never committed: nothing of it appears
+    assert snapshot(second) == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["second"]  # no staging folder left
+
+
 KILLER = """
 import os, signal, sys
 from exopin.simulation import comparison as experiment

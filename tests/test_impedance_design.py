@@ -205,3 +205,10 @@ def test_bounds_the_band_implies_are_left_out_without_changing_the_optimum():
 
     tight = ImpedanceTargets.default(JOINTS, bounds={**DEFAULT_BOUNDS, "K_d": (60.0, 3000.0)})
     assert len(build_design_problem(tight, 1.1, grid=50, n_basis=10).constraints["bounds"]) == 1
+
+
+def test_a_solve_counts_as_feasible_exactly_on_cvxpys_solved_statuses():
+    from exopin.impedance.solve import _FEASIBLE  # spelled out: cvxpy is imported only to solve
+
+    assert _FEASIBLE == (cp.OPTIMAL, cp.OPTIMAL_INACCURATE)
+    assert cp.INFEASIBLE not in _FEASIBLE and cp.UNBOUNDED not in _FEASIBLE

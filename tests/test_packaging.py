@@ -386,6 +386,36 @@ def test_every_module_imports_without_the_studies_extra():
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
 
 
+#: What a run never needs and is slow to import (together about a second of every command's start).
+_SLOW_IMPORTS = ("cvxpy", "scipy.stats", "scipy.signal")
+
+_RUN_WITHOUT = textwrap.dedent(
+    """
+    import sys
+    import exopin, exopin.api, exopin.cli.main, exopin.impedance, exopin.reports, exopin.studies
+    print(sorted(m for m in {slow!r} if m in sys.modules))
+    exopin.simulate("asmc", duration=0.05, seed=1)
+    print(sorted(m for m in {slow!r} if m in sys.modules))
+    """
+)
+
+
+def test_the_packages_import_without_the_slow_libraries_and_a_run_does_not_need_cvxpy():
+    done = subprocess.run(
+        [sys.executable, "-c", _RUN_WITHOUT.format(slow=_SLOW_IMPORTS)],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env=dict(os.environ, MPLBACKEND="Agg"),
+    )
+    assert done.returncode == 0, done.stderr[-3000:]
+    after_import, after_run = done.stdout.splitlines()[-2:]
+    assert after_import == "[]"  # cvxpy, scipy.stats and scipy.signal wait for what needs them
+    # a run draws its disturbance's coloured noise with scipy.signal; it never solves an SDP
+    assert after_run == "['scipy.signal', 'scipy.stats']"
+
+
 def test_tuning_without_optuna_says_which_extra_to_install(monkeypatch):
     from exopin.io.config import load_config
     from exopin.studies.tuning import tune_controller

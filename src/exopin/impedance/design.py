@@ -41,8 +41,8 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
-import cvxpy as cp
 import numpy as np
 
 from exopin.errors import ConfigError, ImpedanceError, SolverError
@@ -58,12 +58,17 @@ from exopin.impedance.profiles import (
 from exopin.impedance.stacking import Lift
 from exopin.impedance.targets import PROFILE_NAMES, ImpedanceTargets
 
+if TYPE_CHECKING:  # cvxpy is imported where a problem is built: a run never needs it
+    import cvxpy as cp
+
 #: Solvers that cvxpy can use for this SDP.
 SDP_SOLVERS = ("CLARABEL", "SCS", "MOSEK", "CVXOPT", "COPT", "SDPA")
 
 
 def check_solver(solver: str) -> str:
     """Return the cvxpy name of an installed SDP solver, or raise SolverError."""
+    import cvxpy as cp
+
     name = str(solver).upper()
     installed = [s for s in SDP_SOLVERS if s in cp.installed_solvers()]
     if name not in installed:
@@ -246,6 +251,8 @@ def build_design_problem(
     Returns:
         The :class:`DesignProblem`.
     """
+    import cvxpy as cp
+
     start = time.perf_counter()
     solver, structure = check_design_settings(
         targets, period, grid, conditions, n_basis=n_basis, design_factor=design_factor,
@@ -375,6 +382,8 @@ def build_design_problem(
 
 def _compliance(goal, targets, variables, target_coef, lift):
     """The compliance measure and the floors of :mod:`.compliance` (diagonal structure)."""
+    import cvxpy as cp
+
     m = variables["K_d"].shape[0]
     fine = np.arange(16 * m) / (16 * m)
     on_bernstein = bernstein_rows(m) @ bspline_basis(m, span_nodes(m), 0)  # (4m, m)

@@ -9,7 +9,6 @@ binds, φ_i is where, and the eigenvector of the violated eigenvalue names the j
 
 from __future__ import annotations
 
-import cvxpy as cp
 import numpy as np
 
 from exopin.errors import InfeasibleImpedance, SolverError
@@ -82,6 +81,8 @@ def diagnose_infeasible(
     The error carries ``condition`` (its label), ``phase``, ``joint``, ``alpha`` and
     ``bindings`` (label, phase, joint of every violated condition at that α) attributes.
     """
+    import cvxpy as cp
+
     elastic = build_design_problem(
         problem.targets, problem.period, problem.grid, problem.conditions, problem.margins,
         n_basis=problem.n_basis, design_factor=problem.design_factor,

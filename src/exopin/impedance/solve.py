@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-import cvxpy as cp
 import numpy as np
 
 from exopin.errors import ConfigError
@@ -12,7 +11,8 @@ from exopin.impedance.conditions import CONDITIONS, condition_margins
 from exopin.impedance.design import DesignProblem
 from exopin.impedance.profiles import ImpedanceProfile
 
-_FEASIBLE = (cp.OPTIMAL, cp.OPTIMAL_INACCURATE)
+#: cvxpy's statuses of a solved problem (``cvxpy.OPTIMAL``, ``cvxpy.OPTIMAL_INACCURATE``).
+_FEASIBLE = ("optimal", "optimal_inaccurate")
 
 
 @dataclass
@@ -49,6 +49,8 @@ class DesignSolution:
 
 def solve_design(problem: DesignProblem, alpha: float) -> DesignSolution:
     """Solve the design problem at a fixed α [1/s] (only a solve: the problem compiles once)."""
+    import cvxpy as cp
+
     if not (np.isfinite(alpha) and alpha > 0.0):
         raise ConfigError(f"alpha must be a positive number [1/s], got {alpha}")
     problem.compile()

@@ -7,8 +7,12 @@ constraint of shape (k, n, n)).
 
 from __future__ import annotations
 
-import cvxpy as cp
+from typing import TYPE_CHECKING
+
 import numpy as np
+
+if TYPE_CHECKING:
+    import cvxpy as cp
 
 
 def _svec_map(n: int) -> np.ndarray:
@@ -61,6 +65,8 @@ class Lift:
 
     def psd(self, expr: cp.Expression) -> cp.Constraint:
         """The constraint "expr ⪰ 0" for every stacked matrix."""
+        import cvxpy as cp
+
         if self.structure == "diagonal":
             return expr >= 0
         k = expr.shape[0]

@@ -45,7 +45,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.interpolate import CubicSpline, PchipInterpolator
-from scipy.signal import find_peaks
 
 from exopin.errors import TrajectoryError
 from exopin.reference.recording import Recording
@@ -248,6 +247,8 @@ def detect_strikes(
     hip_flexion: np.ndarray, knee_flexion: np.ndarray, rate: float, source: str, side: str
 ) -> np.ndarray:
     """Foot strikes found from the kinematics (rule 4) [frame indices, fractional not]."""
+    from scipy.signal import find_peaks  # here, not at the top: scipy.signal is slow to import
+
     h = np.asarray(hip_flexion, dtype=float) - np.mean(hip_flexion)
     n = len(h)
     lo, hi = int(0.4 * rate), min(int(4.0 * rate), n - 1)

@@ -425,43 +425,81 @@ def write_outputs(
     Raises:
         OutputError: ``out_dir`` cannot be written (checked before anything is drawn).
     """
+    return write_output_sets([(comparison, out_dir)], plots, pool)[0]
+
+
+def write_output_sets(
+    sets: Sequence[tuple[Comparison, str | Path]],
+    plots: bool = True,
+    pool: Executor | None = None,
+) -> list[list[Path]]:
+    """:func:`write_outputs` of several comparisons, each into its folder; the paths of each set.
+
+    Every folder is checked first, then every set is staged (its figures submitted to ``pool``
+    before the next set's logs and tables are written), then each is committed as one unit in
+    turn. The workers so draw the figures of all the sets without waiting for one set's to end.
+    A failure anywhere leaves every folder not yet committed as it was, and no staging folder.
+
+    Raises:
+        OutputError: a folder cannot be written (checked before anything is drawn).
+    """
     from exopin.cli.common import check_output_dir
+    from exopin.reports.figures import wait_figures
+
+    outs = [Path(out_dir) for _, out_dir in sets]
+    for out in outs:
+        check_output_dir(out, create=False)
+    stages: list[Path] = []
+    try:
+        staged = []
+        for (comparison, _), out in zip(sets, outs, strict=True):
+            stages.append(_staging_dir(out))
+            staged.append(_stage_outputs(comparison, stages[-1], plots, pool))
+        written = []
+        for out, stage, (files, drawing) in zip(outs, stages, staged, strict=True):
+            names = [p.name for p in [*files, *wait_figures(drawing)]]
+            _commit(stage, out, names)
+            written.append([out / name for name in names])
+        return written
+    finally:
+        for stage in stages:
+            if stage.exists():
+                shutil.rmtree(stage, ignore_errors=True)
+
+
+def _stage_outputs(
+    comparison: Comparison, stage: Path, plots: bool, pool: Executor | None
+) -> tuple[list[Path], list]:
+    """Write one set into ``stage``: submit its figures, write its logs and tables.
+
+    Returns the files written and the figures still being drawn (:func:`write_output_sets`).
+    """
     from exopin.reports import figures
 
-    out = Path(out_dir)
-    check_output_dir(out, create=False)
-    stage = _staging_dir(out)
-    try:
-        drawing = []
-        if plots:  # the workers draw while this process writes the rest
-            drawing = figures.submit_figures(
-                comparison.logs, stage, comparison.scenario["trajectory"], pool
-            )
-        logs = [stage / f"{name}.npz" for name in comparison.logs]
-        for path, log in zip(logs, comparison.logs.values(), strict=True):
-            log.save(path)  # milliseconds each: sending a log to a worker would cost more
-        metrics, table = stage / "metrics.json", stage / "table.md"
-        results = comparison.to_json()
-        write_text_atomic(metrics, json.dumps(results, indent=2) + "\n")
-        joints = comparison.scenario["joint_names"]
-        marks = {name: f" {STOP_MARK}" for name in _first_stops(results)}
-        text = "\n".join(
-            figures.markdown_table(
-                comparison.metrics, joints, key, list(comparison.metrics), f"**{key}**", marks
-            )
-            for key in METRIC_KEYS
+    drawing = []
+    if plots:  # the workers draw while this process writes the rest
+        drawing = figures.submit_figures(
+            comparison.logs, stage, comparison.scenario["trajectory"], pool
         )
-        notes = stop_notes(results, upper=True)
-        if notes:  # under the tables: which runs were stopped, and what their numbers then mean
-            text += "\n**Safety stops**\n\n" + "".join(f"- {note}\n" for note in notes)
-        write_text_atomic(table, text)
-        staged = [*logs, metrics, table, *figures.wait_figures(drawing)]
-        names = [p.name for p in staged]
-        _commit(stage, out, names)
-    finally:
-        if stage.exists():
-            shutil.rmtree(stage, ignore_errors=True)
-    return [out / name for name in names]
+    logs = [stage / f"{name}.npz" for name in comparison.logs]
+    for path, log in zip(logs, comparison.logs.values(), strict=True):
+        log.save(path)  # milliseconds each: sending a log to a worker would cost more
+    metrics, table = stage / "metrics.json", stage / "table.md"
+    results = comparison.to_json()
+    write_text_atomic(metrics, json.dumps(results, indent=2) + "\n")
+    joints = comparison.scenario["joint_names"]
+    marks = {name: f" {STOP_MARK}" for name in _first_stops(results)}
+    text = "\n".join(
+        figures.markdown_table(
+            comparison.metrics, joints, key, list(comparison.metrics), f"**{key}**", marks
+        )
+        for key in METRIC_KEYS
+    )
+    notes = stop_notes(results, upper=True)
+    if notes:  # under the tables: which runs were stopped, and what their numbers then mean
+        text += "\n**Safety stops**\n\n" + "".join(f"- {note}\n" for note in notes)
+    write_text_atomic(table, text)
+    return [*logs, metrics, table], drawing
 
 
 def check_complete(out_dir: str | Path) -> Path:

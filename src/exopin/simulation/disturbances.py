@@ -24,7 +24,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import scipy.signal
 
 from exopin.errors import ConfigError
 
@@ -138,6 +137,8 @@ class Disturbance:
             raise ConfigError("t_grid must be increasing with a uniform step for the disturbance")
         white = np.random.default_rng(self._noise_seed).uniform(-1.0, 1.0, size=(t.size, self.n))
         a = math.exp(-2.0 * math.pi * self.noise_cutoff_hz * dt)
+        import scipy.signal  # here, not at the top: it, and scipy.stats with it, is slow to import
+
         noise = scipy.signal.lfilter([1.0 - a], [1.0, -a], white, axis=0)
         return sines + self.noise_amplitude * noise
 

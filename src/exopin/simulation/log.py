@@ -75,8 +75,7 @@ class RunLog:
         """Write the log as an ``.npz`` (atomically).
 
         Not compressed: zlib shrinks a log of floating-point signals by a fifth only, and takes
-        twenty times as long as the write (0.17 s against 7 ms for a 10 s run); a reproduction
-        writes fourteen of them.
+        many times as long as the write itself; a reproduction writes fourteen of them.
         """
         arrays = {
             f.name: getattr(self, f.name)

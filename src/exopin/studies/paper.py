@@ -23,7 +23,7 @@ from exopin.simulation.comparison import (
     stop_notes,
     submit_comparison,
     worker_pool,
-    write_outputs,
+    write_output_sets,
 )
 from exopin.simulation.metrics import METRIC_KEYS
 
@@ -118,8 +118,8 @@ def reproduce(
         # by a worker while the others draw the figures of each trajectory; written here.
         start = configs[TRAJECTORIES[0]]
         fig4 = pool.submit(observer_start_png, start) if plots and pool is not None else None
-        for trajectory, comparison in comparisons.items():
-            write_outputs(comparison, out / trajectory, plots=plots, pool=pool)
+        sets = [(comparison, out / t) for t, comparison in comparisons.items()]
+        write_output_sets(sets, plots=plots, pool=pool)  # every figure submitted at once
         if plots:
             png = observer_start_png(start) if fig4 is None else fig4.result()
             with atomic_path(out / "fig4_observer.png") as tmp:

@@ -41,7 +41,6 @@ from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
-from scipy import stats
 
 from exopin.simulation.metrics import METRIC_KEYS
 from exopin.studies.runs import RunResult
@@ -103,6 +102,8 @@ class Paired:
 
 def paired(a: Sequence[float], b: Sequence[float], confidence: float = 0.95) -> Paired:
     """Compare paired values (NaN pairs dropped): t interval of the mean difference, Wilcoxon."""
+    from scipy import stats  # here, not at the top: scipy.stats is slow to import
+
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
     keep = ~(np.isnan(a) | np.isnan(b))
     a, b = a[keep], b[keep]
@@ -126,6 +127,8 @@ def paired(a: Sequence[float], b: Sequence[float], confidence: float = 0.95) -> 
 
 def proportion(k: int, n: int) -> dict[str, float]:
     """A fraction k/n with its exact (Clopper–Pearson) 95 % interval."""
+    from scipy import stats  # here, not at the top: scipy.stats is slow to import
+
     if n == 0:
         return {"fraction": math.nan, "ci_low": math.nan, "ci_high": math.nan, "n": 0}
     ci = stats.binomtest(int(k), int(n)).proportion_ci(confidence_level=0.95, method="exact")
@@ -203,6 +206,8 @@ def mean_interval(values: Sequence[float], confidence: float = 0.95) -> dict[str
         ``n``, ``estimate`` (the mean), ``ci_low``, ``ci_high``; the interval is the point for
         constant values and NaN for fewer than two.
     """
+    from scipy import stats  # here, not at the top: scipy.stats is slow to import
+
     x = np.asarray(values, dtype=float)
     x = x[~np.isnan(x)]
     n = int(len(x))
