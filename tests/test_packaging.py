@@ -386,7 +386,7 @@ def test_every_module_imports_without_the_studies_extra():
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
 
 
-#: What a run never needs and is slow to import (together about a second of every command's start).
+#: Libraries slow to import that no package needs at import time (and a run never needs cvxpy).
 _SLOW_IMPORTS = ("cvxpy", "scipy.stats", "scipy.signal")
 
 _RUN_WITHOUT = textwrap.dedent(
