@@ -102,3 +102,38 @@ def test_the_verdicts_compare_with_the_targets():
         r"B = 64.*0\.500× bare \| ≤ 0\.25×: \*\*missed\*\* \(2\.0× the bound\)", missed
     )
     assert re.search(r"3\.00× bare \| ≤ 2×: \*\*missed\*\* \(1\.5× the bound\)", missed)
+
+
+def test_the_reproduction_verdict_rests_on_the_median_and_every_run_is_listed():
+    result = _result()
+    # one slow run of three: the median (9.0 s) meets the 10 s target, the slow run is shown
+    result["paper_reproduction_samples_s"] = [12.5, 9.0, 8.3]
+    result["paper_reproduction_s"] = 9.0
+    text = performance_markdown(result, TARGETS, "exopin benchmark")
+    assert "| 9.0 s (median of 3 runs: 8.3, 9.0, 12.5 s) | ≤ 10 s: met |" in text
+    result["paper_reproduction_samples_s"] = [12.5, 11.0, 8.3]
+    result["paper_reproduction_s"] = 11.0
+    text = performance_markdown(result, TARGETS, "exopin benchmark")
+    assert "| 11.0 s (median of 3 runs: 8.3, 11.0, 12.5 s) | ≤ 10 s: **missed**" in text
+    # a record of one run (an older JSON) is shown as that run alone
+    del result["paper_reproduction_samples_s"]
+    text = performance_markdown(result, TARGETS, "exopin benchmark")
+    assert "| 11.0 s | ≤ 10 s: **missed**" in text
+
+
+def test_the_stages_at_b256_split_the_other_stages_into_fixed_cost_and_work():
+    result = _result()
+    # the other stages: 1.0 µs a run at B = 64 and 0.52 at B = 256: w + c/B gives
+    # w = (4 × 0.52 − 1.0)/3 = 0.36 µs and c = 64 × (1.0 − 0.36) = 40.96 µs a tick
+    result["stages"]["256"] = _stages(aba=2.0, rk4=0.52, law=0.27, observer=0.15, loop=0.1)
+    text = performance_markdown(result, TARGETS, "exopin benchmark")
+    assert "| stage | B = 1 | B = 64 | B = 256 |" in text
+    assert "| 12.00 µs = 0.600× | 1.00 µs = 0.050× | 0.52 µs = 0.026× |" in text  # RK4's row
+    assert "(without the timers: 54.0, 3.60 and 2.74 µs)" in text
+    assert "still cost 0.52 µs a run (against 1.00 µs at B = 64)" in text
+    assert "the tick is 0.152× the bare one" in text  # 3.04 µs of 20 µs
+    assert "a fixed cost c of 41 µs a tick, shared by the batch, and 0.36 µs a run" in text
+    # the floor: the plant's 2.52 µs at B = 256 and the work 0.36 µs: 2.88 µs = 0.144×
+    assert "with the plant's 2.52 µs at B = 256 that floor is 0.144× the bare tick" in text
+    # without B = 256 the table has the two columns it had
+    assert "B = 256" not in _text()

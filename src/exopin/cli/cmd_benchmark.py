@@ -10,13 +10,14 @@ written as plainly as possible) timed in the same process (exopin.studies.perfor
    B = 1, 8, 16, 32, 64, 256 IMP-ASMC runs on different sampled plants and patients, and the
    memory a run of a batch holds; the cost of one ABA of B different plants (a loop of
    pinocchio.aba, one call per stack of models as the batched plant makes it, and
-   pinocchio.abaInParallel, which can only take one model for all); where a tick goes at B = 1
-   and 64, every stage of the loop timed in place (the plant's ABA calls and RK4 arithmetic,
+   pinocchio.abaInParallel, which can only take one model for all); where a tick goes at B = 1,
+   64 and 256, every stage of the loop timed in place (the plant's ABA calls and RK4 arithmetic,
    the impedance loop, the law, the observer, the patient, the supervisor, the loop's own
    work), and the cost of one small numpy call;
 4. the throughput of the robustness study (simulated seconds per wall second) on 1 and 2
    workers, and the wall time of a 512-simulation tuning of one controller;
-5. the impedance design time and the wall time of the paper reproduction.
+5. the impedance design time and the wall time of the paper reproduction (the median of three
+   runs, each listed).
 
 ``--json FILE`` writes every figure; ``--gallery viz`` writes viz/performance.md (the README's
 performance table, with the issue's targets; recorded in viz/provenance.json). ``--quick`` skips

@@ -479,35 +479,53 @@ STAGE_LABELS = {
 }
 
 
+#: The batch sizes at which :func:`run_benchmark` times every stage of a tick.
+STAGE_SIZES = (1, 64, 256)
+
+
 def _stage_lines(stages: Mapping, tick: float, targets: Mapping[str, float]) -> list[str]:
-    """The table of :func:`stage_costs` at B = 1 and 64, and what the targets leave the stages."""
-    one, many = stages.get(1) or stages.get("1"), stages.get(64) or stages.get("64")
+    """The table of :func:`stage_costs` at B = 1, 64 (and 256), and what the targets leave."""
+    by_size = {
+        size: stages.get(size) or stages.get(str(size))
+        for size in STAGE_SIZES
+        if stages.get(size) or stages.get(str(size))
+    }
+    one, many = by_size.get(1), by_size.get(64)
     if not (one and many):
         return []
     bare_us = 1e6 * tick
-    a, b = one["stages_us"], many["stages_us"]
 
     def cell(us: float) -> str:
         return f"{us:.2f} µs = {us / bare_us:.3f}×"
 
+    sizes = list(by_size)
     lines = [
         "",
         "Where a tick goes: each stage of IMP-ASMC's loop timed in place "
         "(`exopin.studies.performance.stage_costs`, the same sampled worlds, with full logs), in "
         "µs per world and tick and as a multiple of the bare loop's tick:",
         "",
-        "| stage | B = 1 | B = 64 |",
-        "|---|---|---|",
+        "| stage | " + " | ".join(f"B = {size}" for size in sizes) + " |",
+        "|---|" + "---|" * len(sizes),
     ]
     for key in STAGES:
-        if a[key] or b[key]:
-            lines.append(f"| {STAGE_LABELS[key]} | {cell(a[key])} | {cell(b[key])} |")
+        values = [by_size[size]["stages_us"][key] for size in sizes]
+        if any(values):
+            lines.append(f"| {STAGE_LABELS[key]} | " + " | ".join(map(cell, values)) + " |")
+    plain = [f"{by_size[size]['plain_us']:.{1 if size == 1 else 2}f}" for size in sizes]
+    plain = ", ".join(plain[:-1]) + " and " + plain[-1]
     lines.append(
-        f"| total, timed (without the timers: {one['plain_us']:.1f} and {many['plain_us']:.2f} "
-        f"µs) | {cell(one['timed_us'])} | {cell(many['timed_us'])} |"
+        f"| total, timed (without the timers: {plain} µs) | "
+        + " | ".join(cell(by_size[size]["timed_us"]) for size in sizes)
+        + " |"
     )
-    plant1, plant64 = a["aba"] + a["rk4"], b["aba"] + b["rk4"]
-    other1, other64 = one["timed_us"] - plant1, many["timed_us"] - plant64
+
+    def split(entry: Mapping) -> tuple[float, float]:
+        plant = entry["stages_us"]["aba"] + entry["stages_us"]["rk4"]
+        return plant, entry["timed_us"] - plant
+
+    plant1, other1 = split(one)
+    plant64, other64 = split(many)
     left64 = targets["batch64"] * bare_us - plant64
     left1 = targets["single"] * bare_us - plant1
     lines += [
@@ -523,6 +541,22 @@ def _stage_lines(stages: Mapping, tick: float, targets: Mapping[str, float]) -> 
         f"other stages {other1:.1f} µs = {other1 / bare_us:.2f}×: the {targets['single']:g}× "
         f"target leaves them {left1:.1f} µs.",
     ]
+    largest = by_size.get(256)
+    if largest:
+        plant256, other256 = split(largest)
+        total256 = largest["timed_us"] / bare_us
+        # other(B) = w + c / B: w the per-element work of a run, c the calls' fixed cost a tick
+        work = (4.0 * other256 - other64) / 3.0
+        lines[-1] += (
+            f" At B = 256, where each numpy call's fixed cost is shared by four times as many "
+            f"runs as at B = 64, the stages other than the plant still cost {other256:.2f} µs "
+            f"a run (against {other64:.2f} µs at B = 64), and the tick is {total256:.3f}× the "
+            "bare one. Fitted as w + c/B to the two, they are a fixed cost c of "
+            f"{64 * (other64 - work):.0f} µs a tick, shared by the batch, and {work:.2f} µs a "
+            "run of work on the elements, which no batch size removes: with the plant's "
+            f"{plant256:.2f} µs at B = 256 that floor is "
+            f"{(plant256 + work) / bare_us:.3f}× the bare tick."
+        )
     calls = stages.get("numpy_call_us")
     if calls:
         small, large = calls["(3,)"], calls["(64, 3)"]
@@ -609,9 +643,14 @@ def performance_markdown(
             f"≤ {targets['tuning_s']:g} s: {_verdict(tuning['wall_s'], targets['tuning_s'])} |"
         )
     if paper is not None:
+        samples = result.get("paper_reproduction_samples_s") or [paper]
+        paper = statistics.median(samples)
+        spread = "" if len(samples) == 1 else (
+            f" (median of {len(samples)} runs: {', '.join(f'{x:.1f}' for x in sorted(samples))} s)"
+        )  # fmt: skip
         lines.append(
-            f"| paper reproduction (7 controllers × 2 gaits × 10 s, figures) | {paper:.1f} s | "
-            f"≤ {targets['paper_s']:g} s: {_verdict(paper, targets['paper_s'])} |"
+            f"| paper reproduction (7 controllers × 2 gaits × 10 s, figures) | {paper:.1f} s"
+            f"{spread} | ≤ {targets['paper_s']:g} s: {_verdict(paper, targets['paper_s'])} |"
         )
     aba = result["aba_us"]
     tick = batch["bare"] / 1000.0  # s per tick of the bare loop
@@ -666,8 +705,14 @@ def machine() -> dict[str, Any]:
     }
 
 
+#: How many times the benchmark runs the paper reproduction; the table shows the median, and
+#: every run. It is timed whole, imports and figures included, so one run's wall time moves with
+#: whatever else the machine does; the median of three is what a verdict can rest on.
+PAPER_REPEATS = 3
+
+
 def paper_reproduction_time() -> float:
-    """Wall seconds of ``exopin reproduce`` (all seven controllers on both gaits, figures).
+    """Wall seconds of one ``exopin reproduce`` (all seven controllers on both gaits, figures).
 
     Runs it as a separate process (``python -m exopin reproduce``) into a temporary folder.
 
@@ -714,7 +759,8 @@ def run_benchmark(
         ``{"machine", "targets", "step_us", "loop_s_per_simulated_s", "batch", "stages",
         "aba_us"}`` and,
         unless ``quick``, ``"study"``, ``"study_samples"``, ``"tuning"``, ``"impedance_design"``,
-        ``"paper_reproduction_s"``.
+        ``"paper_reproduction_s"`` (the median of :data:`PAPER_REPEATS` runs, which
+        ``"paper_reproduction_samples_s"`` lists).
     """
     result: dict[str, Any] = {"machine": machine(), "targets": TARGETS}
     steps = step_costs(config)
@@ -739,14 +785,15 @@ def run_benchmark(
         "bytes_per_run_and_simulated_s", "streamed_bytes_per_run_and_simulated_s"))  # fmt: skip
     emit(f"  memory per run of a batch: {full:.2f} MB per simulated second with full logs, "
          f"{streamed:.2f} MB with the measures only")  # fmt: skip
-    stages: dict[Any, Any] = {size: stage_costs(config, size) for size in (1, 64)}
+    stages: dict[Any, Any] = {size: stage_costs(config, size) for size in STAGE_SIZES}
     stages["numpy_call_us"] = numpy_call_us()
     result["stages"] = stages
     emit("\nwhere a tick goes, IMP-ASMC, stages timed in place [µs per world and tick]")
-    emit(f"  {'stage':<12s} {'B = 1':>9s} {'B = 64':>9s}")
-    for key in STAGES:
-        emit(f"  {key:<12s} {stages[1]['stages_us'][key]:9.2f} {stages[64]['stages_us'][key]:9.3f}")
-    emit(f"  {'total':<12s} {stages[1]['timed_us']:9.2f} {stages[64]['timed_us']:9.3f}")
+    emit(f"  {'stage':<12s}" + "".join(f"{f'B = {size}':>10s}" for size in STAGE_SIZES))
+    for key in (*STAGES, "total"):
+        values = [stages[size]["stages_us"][key] if key != "total" else stages[size]["timed_us"]
+                  for size in STAGE_SIZES]  # fmt: skip
+        emit(f"  {key:<12s}" + "".join(f"{value:10.3f}" for value in values))
     plant = plant_call_costs(config)
     result["aba_us"] = plant
     emit("\none ABA of 64 different sampled plants [µs per plant]")
@@ -770,8 +817,11 @@ def run_benchmark(
         result["impedance_design"] = rows
         emit("\nimpedance design, 3×3 default targets [s]\n" + format_benchmark(rows))
         if paper:
-            result["paper_reproduction_s"] = paper_reproduction_time()
+            samples = [paper_reproduction_time() for _ in range(PAPER_REPEATS)]
+            result["paper_reproduction_samples_s"] = samples
+            result["paper_reproduction_s"] = statistics.median(samples)
             emit(f"\npaper reproduction (7 controllers × 2 trajectories × 10 s, figures): "
-                 f"{result['paper_reproduction_s']:.1f} s")  # fmt: skip
+                 f"{result['paper_reproduction_s']:.1f} s, the median of "
+                 f"{', '.join(f'{x:.1f}' for x in samples)} s")  # fmt: skip
     result["machine"]["load_average_at_end"] = list(os.getloadavg())
     return result
