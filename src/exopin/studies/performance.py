@@ -485,10 +485,8 @@ STAGE_SIZES = (1, 64, 256)
 
 def _stage_lines(stages: Mapping, tick: float, targets: Mapping[str, float]) -> list[str]:
     """The table of :func:`stage_costs` at B = 1, 64 (and 256), and what the targets leave."""
-    by_size = {
-        size: stages.get(size) or stages.get(str(size))
-        for size in STAGE_SIZES
-        if stages.get(size) or stages.get(str(size))
+    by_size = {  # the JSON holds the sizes as strings
+        size: entry for size in STAGE_SIZES if (entry := stages.get(size) or stages.get(str(size)))
     }
     one, many = by_size.get(1), by_size.get(64)
     if not (one and many):
@@ -541,21 +539,21 @@ def _stage_lines(stages: Mapping, tick: float, targets: Mapping[str, float]) -> 
         f"other stages {other1:.1f} µs = {other1 / bare_us:.2f}×: the {targets['single']:g}× "
         f"target leaves them {left1:.1f} µs.",
     ]
-    largest = by_size.get(256)
-    if largest:
-        plant256, other256 = split(largest)
-        total256 = largest["timed_us"] / bare_us
-        # other(B) = w + c / B: w the per-element work of a run, c the calls' fixed cost a tick
-        work = (4.0 * other256 - other64) / 3.0
+    large = 256
+    if large in by_size:
+        plant_l, other_l = split(by_size[large])
+        # other(B) = w + c / B through B = 64 and 256: w the work on a run's elements, c the
+        # calls' fixed cost a tick, shared by the batch
+        work = (large * other_l - 64 * other64) / (large - 64)
         lines[-1] += (
-            f" At B = 256, where each numpy call's fixed cost is shared by four times as many "
-            f"runs as at B = 64, the stages other than the plant still cost {other256:.2f} µs "
-            f"a run (against {other64:.2f} µs at B = 64), and the tick is {total256:.3f}× the "
-            "bare one. Fitted as w + c/B to the two, they are a fixed cost c of "
-            f"{64 * (other64 - work):.0f} µs a tick, shared by the batch, and {work:.2f} µs a "
-            "run of work on the elements, which no batch size removes: with the plant's "
-            f"{plant256:.2f} µs at B = 256 that floor is "
-            f"{(plant256 + work) / bare_us:.3f}× the bare tick."
+            f" At B = {large}, where each numpy call's fixed cost is shared by four times as many "
+            f"runs as at B = 64, the stages other than the plant still cost {other_l:.2f} µs a "
+            f"run (against {other64:.2f} µs at B = 64), and the tick is "
+            f"{by_size[large]['timed_us'] / bare_us:.3f}× the bare one. Fitted as w + c/B to the "
+            f"two, they are a fixed cost c of {64 * (other64 - work):.0f} µs a tick, shared by "
+            f"the batch, and {work:.2f} µs a run of work on the elements, which no batch size "
+            f"removes: with the plant's {plant_l:.2f} µs at B = {large} that floor is "
+            f"{(plant_l + work) / bare_us:.3f}× the bare tick."
         )
     calls = stages.get("numpy_call_us")
     if calls:
